@@ -1,0 +1,17 @@
+"""towerwind: a wind turbine as its own anemometer.
+
+Estimate the rotor-effective wind speed from tower fore-aft motion: BEM
+aerodynamics, subspace identification of the tower, Kalman filter + RLS thrust
+estimation and inverse aerodynamics, with the tools to build, tune and judge them.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("towerwind")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
+
+__all__ = ["__version__"]

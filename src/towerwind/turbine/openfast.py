@@ -1,0 +1,330 @@
+"""Build a :class:`~towerwind.turbine.model.Turbine` from an OpenFAST input deck.
+
+The deck is parsed with ``openfast-io`` (NREL's reader) — no parser of our own.
+What is taken from where:
+
+- ElastoDyn: rotor geometry (NumBl, TipRad, HubRad, PreCone, ShftTilt, OverHang),
+  tower height, masses and inertias, gearbox, drivetrain spring/damper.
+- ElastoDyn tower file: distributed mass/stiffness, damping, mode-shape polynomials.
+- ElastoDyn blade file: distributed blade mass and stiffness (blade flap mode,
+  rotor inertia).
+- AeroDyn15 and its blade file: aerodynamic stations (BlSpn, BlChord, BlTwist,
+  BlAFID), air density, BEM options; airfoil polars from the AeroDyn airfoil files.
+- ServoDyn: generator efficiency and, for the simple variable-speed law
+  (VSContrl=1), the torque law. Pitch gains come from ``pitch.ipt``
+  (PitchCntrl_ACH, PCMode=3) when present, or from a ROSCO ``DISCON.IN``;
+  otherwise the caller must supply a controller (``controller=`` argument).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from towerwind.exceptions import TurbineError
+from towerwind.turbine.model import (
+    Airfoil,
+    BladeStructure,
+    Controller,
+    Drivetrain,
+    Nacelle,
+    Rotor,
+    Tower,
+    Turbine,
+)
+
+__all__ = ["read_openfast_deck", "read_pitch_ipt"]
+
+
+def _read_fst(path: Path) -> dict[str, Any]:
+    try:
+        from openfast_io.FAST_reader import InputReader_OpenFAST
+    except ImportError as exc:  # pragma: no cover - dependency is declared
+        raise TurbineError("reading OpenFAST decks needs the 'openfast-io' package") from exc
+    reader = InputReader_OpenFAST()
+    reader.FAST_InputFile = path.name
+    reader.FAST_directory = str(path.parent)
+    sink = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(sink):
+            reader.execute()
+    except FileNotFoundError as exc:
+        raise TurbineError(f"{path}: a file referenced by the deck is missing ({exc})") from exc
+    except Exception as exc:  # openfast-io raises bare exceptions on bad decks
+        raise TurbineError(f"{path}: openfast-io could not read the deck ({exc})") from exc
+    return reader.fst_vt
+
+
+def read_pitch_ipt(path: str | Path) -> dict[str, Any]:
+    """Read a ``pitch.ipt`` file of OpenFAST's PitchCntrl_ACH routine.
+
+    Returns the controller gains converted to SI (rad pitch per rad/s rotor speed).
+
+    Returns
+    -------
+    dict
+        ``set_point_rpm``, ``min_pitch_deg``, ``max_pitch_deg``, ``dt``, ``kp`` (s),
+        ``ki`` (-), ``kd`` (s^2), ``derivative_filter_s``, and the gain-schedule
+        table ``schedule_pitch_deg``/``schedule_factor``.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise TurbineError(f"pitch controller file not found: {p}")
+    nums: list[list[float]] = []
+    for line in p.read_text().splitlines()[1:]:
+        vals = []
+        for tok in line.split():
+            if re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?", tok):
+                vals.append(float(tok))
+            else:
+                break
+        if vals:
+            nums.append(vals)
+    try:
+        ncsnt = int(nums[1][0])
+        cn = [row[0] for row in nums[2 : 2 + ncsnt]]
+        tfs = nums[2 + ncsnt :]
+        tf1_num, tf1_den = tfs[1], tfs[2]
+        tf2_num, tf2_den = tfs[4], tfs[5]
+    except (IndexError, ValueError) as exc:
+        raise TurbineError(f"{p}: not a PitchCntrl_ACH pitch.ipt file") from exc
+    if tf1_den[0] != 0.0:
+        raise TurbineError(f"{p}: transfer function #1 must be a pure integrator (den 0 + s)")
+    rpm_to_rad = np.pi / 30.0
+    deg = np.pi / 180.0
+    gain = -cn[0]  # CNST(1) is the sign of the speed error convention
+    ki = gain * tf1_num[0] / tf1_den[1] * deg / rpm_to_rad
+    # TF2 = (n0 + n1 s) / (d0 + d1 s): proportional n0/d0, derivative n1/d0 filtered by d1/d0
+    kp = gain * tf2_num[0] / tf2_den[0] * deg / rpm_to_rad
+    kd = gain * tf2_num[1] / tf2_den[0] * deg / rpm_to_rad
+    tau = tf2_den[1] / tf2_den[0]
+    gs1, gs2, coef, expo = cn[6], cn[7], cn[8], cn[9]
+    th = np.linspace(gs1, gs2, 25)
+    fac = coef * th**expo
+    return {
+        "set_point_rpm": cn[1],
+        "min_pitch_deg": cn[3],
+        "max_pitch_deg": cn[4],
+        "dt": cn[5],
+        "kp": kp,
+        "ki": ki,
+        "kd": kd,
+        "derivative_filter_s": tau,
+        "schedule_pitch_deg": np.degrees(th),
+        "schedule_factor": fac,
+    }
+
+
+def _polars(ad: dict[str, Any], names: list[str]) -> tuple[Airfoil, ...]:
+    out = []
+    for i, tabs in enumerate(ad["af_data"]):
+        t = tabs[0]
+        nm = Path(str(names[i]).strip('"')).stem if i < len(names) else f"airfoil{i + 1}"
+        cm = t.get("Cm")
+        if cm is not None:
+            cm = np.asarray([np.nan if c is None else c for c in cm], float)
+            if not np.all(np.isfinite(cm)) or np.allclose(cm, 0.0):
+                cm = None
+        out.append(
+            Airfoil(
+                name=nm,
+                alpha_deg=np.asarray(t["Alpha"], float),
+                cl=np.asarray(t["Cl"], float),
+                cd=np.asarray(t["Cd"], float),
+                cm=None if cm is None else np.asarray(cm, float),
+                reynolds=float(t.get("Re", 0.0)) * 1e6 or None,
+                source=f"AeroDyn airfoil {nm}",
+            )
+        )
+    return tuple(out)
+
+
+def read_openfast_deck(path: str | Path, *, name: str | None = None,
+                       controller: Controller | None = None) -> Turbine:
+    """Read an OpenFAST ``.fst`` deck into a :class:`Turbine`.
+
+    Parameters
+    ----------
+    path : path to the ``.fst`` file
+    name : str, optional
+        Turbine name (default: the file stem).
+    controller : Controller, optional
+        Controller settings to use; required when the deck's controller is a DLL
+        whose gains cannot be read (e.g. the NREL 5MW baseline DISCON).
+
+    Raises
+    ------
+    TurbineError
+        Missing files, unsupported options or unreadable controller settings.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise TurbineError(f"OpenFAST deck not found: {p}")
+    if p.suffix.lower() != ".fst":
+        raise TurbineError(f"{p}: expected an OpenFAST .fst file")
+    v = _read_fst(p)
+    ed, edt, edb = v["ElastoDyn"], v["ElastoDynTower"], v["ElastoDynBlade"]
+    ad, adb = v["AeroDyn"], v["AeroDynBlade"]
+    srv = v["ServoDyn"]
+    if isinstance(edb, list):
+        edb = edb[0]
+    if isinstance(adb, list):
+        adb = adb[0]
+    if not ad or not adb or "af_data" not in ad:
+        raise TurbineError(f"{p}: the deck has no AeroDyn15 module (CompAero must be 2)")
+    src = str(p)
+    nb = int(ed["NumBl"])
+    rh, rt = float(ed["HubRad"]), float(ed["TipRad"])
+    span = np.asarray(adb["BlSpn"], float)
+    radius = rh + span
+    # AeroDyn nodes sit on root and tip; keep them as stations with half-cell lengths.
+    airfoils = _polars(ad, list(ad.get("AFNames", [])))
+    afid = np.asarray(adb["BlAFID"], int) - 1
+    tilt = -float(ed["ShftTilt"])  # ElastoDyn: negative ShftTilt tilts the rotor up
+    twr_top = float(ed["TowerHt"])
+    hub_height = twr_top + float(ed["Twr2Shft"]) + (-float(ed["OverHang"])) * np.sin(
+        np.radians(tilt)
+    )
+    rotor = Rotor(
+        n_blades=nb,
+        hub_radius=rh,
+        tip_radius=rt,
+        radius=radius,
+        chord=np.asarray(adb["BlChord"], float),
+        twist_deg=np.asarray(adb["BlTwist"], float),
+        airfoil_id=afid,
+        airfoils=airfoils,
+        precone_deg=float(ed.get("PreCone(1)", 0.0)),
+        shaft_tilt_deg=tilt,
+        overhang=-float(ed["OverHang"]),
+        hub_height=hub_height,
+        source=f"{src}: rotor",
+    )
+    # blade structure and rotor inertia (about the shaft, precone neglected)
+    bfrac = np.asarray(edb["BlFract"], float)
+    bmass = np.asarray(edb["BMassDen"], float) * float(edb.get("AdjBlMs", 1.0))
+    blade = BladeStructure(
+        span_fraction=bfrac,
+        mass_density=bmass,
+        flap_stiffness=np.asarray(edb["FlpStff"], float) * float(edb.get("AdjFlSt", 1.0)),
+        edge_stiffness=np.asarray(edb["EdgStff"], float) * float(edb.get("AdjEdSt", 1.0)),
+        flap_damping_ratio=float(edb["BldFlDmp1"]) / 100.0,
+        edge_damping_ratio=float(edb["BldEdDmp1"]) / 100.0,
+        source=f"{src}: blade_structure",
+    )
+    L = rt - rh
+    rb = rh + bfrac * L
+    blade_inertia = float(np.trapezoid(bmass * rb**2, rb))
+    rotor_inertia = nb * blade_inertia + float(ed["HubIner"])
+    tower = Tower(
+        height=twr_top,
+        base_height=float(ed.get("TowerBsHt", 0.0)),
+        station_fraction=np.asarray(edt["HtFract"], float),
+        mass_density=np.asarray(edt["TMassDen"], float) * float(edt.get("AdjTwMa", 1.0)),
+        fa_stiffness=np.asarray(edt["TwFAStif"], float) * float(edt.get("AdjFASt", 1.0)),
+        ss_stiffness=np.asarray(edt["TwSSStif"], float) * float(edt.get("AdjSSSt", 1.0)),
+        fa_damping_ratio=(float(edt["TwrFADmp1"]) / 100, float(edt["TwrFADmp2"]) / 100),
+        ss_damping_ratio=(float(edt["TwrSSDmp1"]) / 100, float(edt["TwrSSDmp2"]) / 100),
+        fa_mode_shapes=np.array([edt["TwFAM1Sh"], edt["TwFAM2Sh"]], float),
+        ss_mode_shapes=np.array([edt["TwSSM1Sh"], edt["TwSSM2Sh"]], float),
+        source=f"{src}: tower",
+    )
+    nacelle = Nacelle(
+        nacelle_mass=float(ed["NacMass"]),
+        hub_mass=float(ed["HubMass"]),
+        hub_inertia=float(ed["HubIner"]),
+        nacelle_yaw_inertia=float(ed["NacYIner"]),
+        nacelle_cm=(float(ed["NacCMxn"]), float(ed["NacCMzn"])),
+        tower_to_shaft=float(ed["Twr2Shft"]),
+        yaw_bearing_mass=float(ed.get("YawBrMass", 0.0)),
+        source=f"{src}: nacelle",
+    )
+    gen_eff = float(srv.get("GenEff", 100.0)) / 100.0
+    drivetrain = Drivetrain(
+        gearbox_ratio=float(ed["GBRatio"]),
+        rotor_inertia=rotor_inertia,
+        generator_inertia=float(ed["GenIner"]),
+        generator_efficiency=gen_eff,
+        gearbox_efficiency=float(ed.get("GBoxEff", 100.0)) / 100.0,
+        torsional_stiffness=float(ed["DTTorSpr"]) if ed.get("DrTrDOF", True) else 0.0,
+        torsional_damping=float(ed["DTTorDmp"]) if ed.get("DrTrDOF", True) else 0.0,
+        source=f"{src}: drivetrain",
+    )
+    if controller is None:
+        controller = _controller_from_deck(v, p, drivetrain)
+    aero_options = {
+        "tip_loss": bool(ad.get("TipLoss", True)),
+        "hub_loss": bool(ad.get("HubLoss", True)),
+        "tangential_induction": bool(ad.get("TanInd", True)),
+        "drag_in_axial_induction": bool(ad.get("AIDrag", True)),
+        "drag_in_tangential_induction": bool(ad.get("TIDrag", True)),
+    }
+    return Turbine(
+        name=name or p.stem,
+        rotor=rotor,
+        drivetrain=drivetrain,
+        tower=tower,
+        nacelle=nacelle,
+        controller=controller,
+        blade_structure=blade,
+        air_density=float(ad.get("AirDens", 1.225)),
+        description=f"read from OpenFAST deck {p.name}",
+        aero_options=aero_options,
+        source=src,
+    )
+
+
+def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain) -> Controller:
+    srv = v["ServoDyn"]
+    vs = int(srv.get("VSContrl", 0))
+    pc = int(srv.get("PCMode", 0))
+    gen_eff = dt.generator_efficiency
+    if vs != 1:
+        raise TurbineError(
+            f"{p}: ServoDyn VSContrl={vs} (torque from a DLL); its gains cannot be read from the "
+            "deck. Pass controller=... (e.g. load_turbine('nrel-5mw').controller) or use the "
+            "built-in turbine file."
+        )
+    rated_gen_rpm = float(srv["VS_RtGnSp"])
+    rated_tq = float(srv["VS_RtTq"])
+    k = float(srv["VS_Rgn2K"])
+    slip = float(srv["VS_SlPc"])
+    kw: dict[str, Any] = {}
+    ipt = p.parent / "pitch.ipt"
+    if pc == 3 and ipt.is_file():
+        g = read_pitch_ipt(ipt)
+        kw = {
+            "rated_rotor_speed_rpm": g["set_point_rpm"],
+            "min_pitch_deg": g["min_pitch_deg"],
+            "max_pitch_deg": g["max_pitch_deg"],
+            "pitch_kp": g["kp"],
+            "pitch_ki": g["ki"],
+            "pitch_kd": g["kd"],
+            "pitch_derivative_filter_s": g["derivative_filter_s"],
+            "gain_schedule_pitch_deg": g["schedule_pitch_deg"],
+            "gain_schedule_factor": g["schedule_factor"],
+            "dt": g["dt"],
+        }
+    else:
+        raise TurbineError(
+            f"{p}: pitch control PCMode={pc} without a readable pitch.ipt; pass controller=..."
+        )
+    mech = rated_tq * rated_gen_rpm * np.pi / 30.0
+    return Controller(
+        rated_power=mech * gen_eff,
+        rated_generator_torque=rated_tq,
+        region2_gain=k,
+        rated_slip_percent=slip,
+        torque_mode="constant_torque",
+        # PitchCntrl_ACH has no rate limit, actuator or speed filter of its own.
+        max_pitch_rate_deg_s=30.0,
+        pitch_actuator_time_constant=0.0,
+        speed_filter_corner_hz=10.0,
+        source=f"{p}: controller",
+        **kw,
+    )
