@@ -32,7 +32,8 @@ OUT = Path(__file__).resolve().parents[1] / "src" / "towerwind" / "turbine" / "d
 
 
 def windpact(shared: Path) -> None:
-    deck = shared / "openfast" / "WP1.5MW_U14_TIB_s2401" / "input_deck" / "WP1.5MW_U14_TIB_s2401.fst"
+    case = "WP1.5MW_U14_TIB_s2401"
+    deck = shared / "openfast" / case / "input_deck" / f"{case}.fst"
     t = read_openfast_deck(deck, name="windpact-1.5mw")
     wp = shared / "windpact15"
     blade = np.genfromtxt(wp / "blade.csv", delimiter=",", names=True)
@@ -78,7 +79,8 @@ def windpact(shared: Path) -> None:
 
 
 def nrel5mw(shared: Path) -> None:
-    deck = shared / "openfast" / "NREL5MW_U14_TIB_s1401" / "input_deck" / "NREL5MW_U14_TIB_s1401.fst"
+    case = "NREL5MW_U14_TIB_s1401"
+    deck = shared / "openfast" / case / "input_deck" / f"{case}.fst"
     kk = 6.302336  # deg, PC_KK = 0.1099965 rad
     pitch = np.linspace(0.0, 90.0, 91)
     ctrl = Controller(

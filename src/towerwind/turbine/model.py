@@ -298,10 +298,17 @@ class BladeStructure(_Frozen):
     edge_stiffness: np.ndarray
     flap_damping_ratio: float = 0.03
     edge_damping_ratio: float = 0.03
+    integration_elements: int | None = None
     source: str = ""
 
     def __post_init__(self) -> None:
         src = self.source or "blade_structure"
+        if self.integration_elements is not None:
+            n = int(self.integration_elements)
+            if n < 1 or n != self.integration_elements:
+                raise TurbineError(f"{_where(src, 'integration_elements')} must be a positive "
+                                   f"integer, got {self.integration_elements!r}")
+            _set(self, "integration_elements", n)
         x = _arr(self.span_fraction, "span_fraction", src)
         if x[0] != 0.0 or x[-1] != 1.0 or np.any(np.diff(x) <= 0):
             raise TurbineError(f"{_where(src, 'span_fraction')} must increase from 0 to 1")
@@ -316,6 +323,38 @@ class BladeStructure(_Frozen):
             if v >= 1:
                 raise TurbineError(f"{_where(src, nm)} is a fraction of critical (< 1), got {v:g}")
             _set(self, nm, v)
+
+    def quadrature(self, length: float) -> tuple[np.ndarray, np.ndarray]:
+        """Span positions (m from root) and weights (m) that integrate along the blade.
+
+        With ``integration_elements`` = n this is ElastoDyn's rule (n equal elements,
+        properties interpolated at their midpoints), so masses match OpenFAST's;
+        otherwise the trapezoid rule on the input stations.
+        """
+        if self.integration_elements:
+            n = self.integration_elements
+            x = (np.arange(n) + 0.5) / n
+            return x * length, np.full(n, length / n)
+        x = self.span_fraction * length
+        w = np.zeros_like(x)
+        d = np.diff(x)
+        w[:-1] += d / 2
+        w[1:] += d / 2
+        return x, w
+
+    def mass_density_at(self, s: np.ndarray, length: float) -> np.ndarray:
+        """Mass density (kg/m) at span positions ``s`` (m from the root)."""
+        return np.interp(np.asarray(s) / length, self.span_fraction, self.mass_density)
+
+    def mass(self, length: float) -> float:
+        """Blade mass (kg) for flexible length ``length`` (m)."""
+        s, w = self.quadrature(length)
+        return float(np.sum(self.mass_density_at(s, length) * w))
+
+    def inertia_about_axis(self, length: float, root_radius: float) -> float:
+        """Second mass moment (kg m^2) about the rotor axis, root at ``root_radius`` (m)."""
+        s, w = self.quadrature(length)
+        return float(np.sum(self.mass_density_at(s, length) * (s + root_radius) ** 2 * w))
 
 
 @dataclass(frozen=True, eq=False)
@@ -622,9 +661,8 @@ class Turbine(_Frozen):
         """Hub + blade mass (kg), blades from the blade structure when known."""
         m = self.nacelle.hub_mass
         if self.blade_structure is not None:
-            bs = self.blade_structure
             L = self.rotor.tip_radius - self.rotor.hub_radius
-            m += self.rotor.n_blades * float(np.trapezoid(bs.mass_density, bs.span_fraction * L))
+            m += self.rotor.n_blades * self.blade_structure.mass(L)
         return m
 
     @property

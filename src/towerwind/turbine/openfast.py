@@ -215,12 +215,10 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         edge_stiffness=np.asarray(edb["EdgStff"], float) * float(edb.get("AdjEdSt", 1.0)),
         flap_damping_ratio=float(edb["BldFlDmp1"]) / 100.0,
         edge_damping_ratio=float(edb["BldEdDmp1"]) / 100.0,
+        integration_elements=int(ed["BldNodes"]),
         source=f"{src}: blade_structure",
     )
-    L = rt - rh
-    rb = rh + bfrac * L
-    blade_inertia = float(np.trapezoid(bmass * rb**2, rb))
-    rotor_inertia = nb * blade_inertia + float(ed["HubIner"])
+    rotor_inertia = nb * blade.inertia_about_axis(rt - rh, rh) + float(ed["HubIner"])
     tower = Tower(
         height=twr_top,
         base_height=float(ed.get("TowerBsHt", 0.0)),

@@ -315,7 +315,7 @@ rotor:
   hub_height: 90.00000339
 drivetrain:
   gearbox_ratio: 97.0
-  rotor_inertia: 38551172.7
+  rotor_inertia: 38750548.81
   generator_inertia: 534.116
   generator_efficiency: 0.944
   gearbox_efficiency: 1.0
@@ -376,6 +376,7 @@ blade_structure:
     118790000.0, 101630000.0, 85070000.0, 64260000.0, 6610000.0, 5010000.0]
   flap_damping_ratio: 0.00477465
   edge_damping_ratio: 0.00477465
+  integration_elements: 17
 controller:
   rated_power: 5000000.0
   rated_rotor_speed_rpm: 12.1

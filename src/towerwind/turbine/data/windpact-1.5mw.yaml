@@ -71,7 +71,7 @@ rotor:
   hub_height: 84.28761395
 drivetrain:
   gearbox_ratio: 87.965
-  rotor_inertia: 2955639.374
+  rotor_inertia: 2962443.885
   generator_inertia: 53.036
   generator_efficiency: 0.95
   gearbox_efficiency: 1.0
@@ -116,6 +116,7 @@ blade_structure:
     65850000.0, 54250000.0, 42660000.0, 31060000.0, 19470000.0, 7870000.0]
   flap_damping_ratio: 0.03882
   edge_damping_ratio: 0.059
+  integration_elements: 15
 controller:
   rated_power: 1500000.725
   rated_rotor_speed_rpm: 20.463
