@@ -1,0 +1,223 @@
+"""Campaign description (YAML), validated with pydantic before any work is scheduled.
+
+Minimal form::
+
+    turbine: windpact-1.5mw
+    duration: 120            # s per case
+    wind_speeds: [14, 18]    # m/s
+    turbulence_intensities: [0.12, 0.16]
+    seeds: [1, 2]
+    methods: [rls]
+
+Every other key has a documented default (see :class:`CampaignConfig`). Unknown keys
+are rejected with the key named. Alternatively ``openfast_files: [a.outb, ...]``
+evaluates existing OpenFAST records instead of simulating.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from towerwind.exceptions import ConfigurationError
+
+__all__ = ["CampaignConfig", "CaseSpec", "IdentificationConfig", "load_campaign"]
+
+KNOWN_METHODS = ("rls", "augmented", "fused", "rotor-ekf", "hub")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class IdentificationConfig(_Strict):
+    """The identification record the campaign's tower model is built from."""
+
+    wind_speed: float = Field(18.0, gt=0, description="mean hub wind speed (m/s)")
+    turbulence_intensity: float = Field(0.16, gt=0, lt=1)
+    duration: float = Field(600.0, gt=0, description="simulated seconds (after spin-up)")
+    seed: int = 9001
+    prbs_amplitude_deg: float = Field(0.5, ge=0)
+    order: int | Literal["auto"] = "auto"
+
+
+class NoiseConfig(_Strict):
+    """Sensor noise (white, RMS) added before estimation."""
+
+    deflection_m: float = Field(0.001, ge=0)
+    acceleration_mps2: float = Field(0.08, ge=0)
+    moment_Nm: float = Field(0.0, ge=0)
+
+
+class CampaignConfig(_Strict):
+    """A matrix of turbulent cases × estimator methods.
+
+    Attributes
+    ----------
+    turbine : str
+        Built-in name or path to a turbine YAML / OpenFAST ``.fst``.
+    duration : float (s)
+        Evaluated length of each case (the spin-up is simulated in addition).
+    wind_speeds : list of float (m/s)
+        Mean hub-height wind speeds; each must lie within the turbine's
+        cut-in..cut-out range.
+    turbulence_intensities : list of float (-)
+        Longitudinal turbulence intensities (fractions, e.g. 0.16).
+    seeds : list of int
+        Turbulence seeds (IEC DLC 1.2 uses 6 per wind-speed bin).
+    methods : list of str
+        Estimator methods: ``rls`` (thesis KF+RLS), ``augmented``, ``fused``,
+        ``rotor-ekf``; the hub anemometer is always reported as a baseline.
+    measurement : str
+        Tower channel the estimator uses (``TTDspFA``, ``YawBrTAxp``, ``TwrBsMyt``).
+    spinup : float (s)
+        Simulated time discarded at the start of each case (default 30 s).
+    dt : float (s)
+        Simulation and estimator sample time (default 0.01 s).
+    shear_exponent : float
+        Power-law shear exponent (default 0.2).
+    grid_points : int
+        Turbulence grid points per side (default 15).
+    save_netcdf : bool
+        Also write each case's record and estimates as NetCDF.
+    openfast_files : list of path, optional
+        Evaluate these OpenFAST records instead of simulating (the matrix keys
+        are then ignored).
+    """
+
+    turbine: str
+    duration: float = Field(gt=0)
+    wind_speeds: list[float] = Field(default_factory=list)
+    turbulence_intensities: list[float] = Field(default_factory=lambda: [0.16])
+    seeds: list[int] = Field(default_factory=lambda: [1])
+    methods: list[str] = Field(default_factory=lambda: ["rls"])
+    measurement: Literal["TTDspFA", "YawBrTAxp", "TwrBsMyt"] = "TTDspFA"
+    spinup: float = Field(30.0, ge=0)
+    dt: float = Field(0.01, gt=0, le=0.1)
+    shear_exponent: float = 0.2
+    grid_points: int = Field(15, ge=3, le=64)
+    save_netcdf: bool = False
+    identification: IdentificationConfig = Field(default_factory=IdentificationConfig)
+    noise: NoiseConfig = Field(default_factory=NoiseConfig)
+    openfast_files: list[Path] = Field(default_factory=list)
+
+    @field_validator("turbulence_intensities")
+    @classmethod
+    def _ti_range(cls, v: list[float]) -> list[float]:
+        for ti in v:
+            if not 0 < ti < 1:
+                raise ValueError(f"turbulence intensity {ti} must be a fraction in (0, 1) "
+                                 "(e.g. 0.16 for 16 %)")
+        return v
+
+    @field_validator("methods")
+    @classmethod
+    def _methods_known(cls, v: list[str]) -> list[str]:
+        if not v:
+            raise ValueError("at least one method is needed")
+        bad = [m for m in v if m not in KNOWN_METHODS]
+        if bad:
+            raise ValueError(f"unknown method(s) {bad}; known: {list(KNOWN_METHODS)}")
+        return v
+
+    def cases(self) -> list[CaseSpec]:
+        """The case matrix, in a stable order."""
+        if self.openfast_files:
+            return [CaseSpec(openfast_file=str(p)) for p in self.openfast_files]
+        return [
+            CaseSpec(wind_speed=u, turbulence_intensity=ti, seed=s)
+            for u in self.wind_speeds
+            for ti in self.turbulence_intensities
+            for s in self.seeds
+        ]
+
+
+class CaseSpec(_Strict):
+    """One case: a simulated turbulent condition or an OpenFAST record."""
+
+    wind_speed: float | None = None
+    turbulence_intensity: float | None = None
+    seed: int | None = None
+    openfast_file: str | None = None
+
+    def label(self) -> str:
+        if self.openfast_file:
+            return Path(self.openfast_file).stem
+        return (f"U{self.wind_speed:g}_TI{100 * self.turbulence_intensity:g}_s{self.seed}")
+
+
+def _format_errors(exc: ValidationError, source: str) -> str:
+    lines = []
+    for e in exc.errors():
+        loc = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        if e["type"] == "extra_forbidden":
+            lines.append(f"unknown key {loc!r}")
+        elif e["type"] == "missing":
+            lines.append(f"missing required key {loc!r}")
+        else:
+            lines.append(f"{loc}: {e['msg']}")
+    return f"{source}: invalid campaign: " + "; ".join(lines)
+
+
+def load_campaign(source: str | Path | dict[str, Any]) -> CampaignConfig:
+    """Read and validate a campaign (YAML path or mapping), including turbine checks.
+
+    Raises
+    ------
+    ConfigurationError
+        Unknown keys, missing keys, empty seed list, unknown turbine, a wind speed
+        outside the turbine's cut-in..cut-out range, ... — before any work starts.
+    """
+    if isinstance(source, dict):
+        data, where = source, "campaign"
+    else:
+        p = Path(source)
+        if not p.is_file():
+            raise ConfigurationError(f"campaign file not found: {p}")
+        try:
+            data = yaml.safe_load(p.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise ConfigurationError(f"{p}: invalid YAML ({exc})") from exc
+        where = str(p)
+        base = p.parent
+        if isinstance(data, dict) and data.get("openfast_files"):
+            data = dict(data)
+            data["openfast_files"] = [
+                str(f if Path(f).is_absolute() else base / f) for f in data["openfast_files"]
+            ]
+    if not isinstance(data, dict):
+        raise ConfigurationError(f"{where}: a campaign must be a mapping of keys")
+    try:
+        cfg = CampaignConfig(**data)
+    except ValidationError as exc:
+        raise ConfigurationError(_format_errors(exc, where)) from None
+    if not cfg.openfast_files:
+        if not cfg.wind_speeds:
+            raise ConfigurationError(f"{where}: wind_speeds is empty; give at least one (m/s)")
+        if not cfg.seeds:
+            raise ConfigurationError(f"{where}: seeds is empty; give at least one seed "
+                                     "(IEC DLC 1.2 uses 6 per wind speed)")
+        if not cfg.turbulence_intensities:
+            raise ConfigurationError(f"{where}: turbulence_intensities is empty")
+    else:
+        missing = [str(f) for f in cfg.openfast_files if not Path(f).is_file()]
+        if missing:
+            raise ConfigurationError(f"{where}: openfast_files not found: {missing}")
+    from towerwind.turbine import load_turbine
+
+    try:
+        turbine = load_turbine(cfg.turbine)
+    except ValueError as exc:
+        raise ConfigurationError(f"{where}: turbine: {exc}") from None
+    c = turbine.controller
+    for u in cfg.wind_speeds:
+        if not c.cut_in_wind_speed <= u <= c.cut_out_wind_speed:
+            raise ConfigurationError(
+                f"{where}: wind speed {u:g} m/s is outside the operating range of "
+                f"{turbine.name} (cut-in {c.cut_in_wind_speed:g} .. cut-out "
+                f"{c.cut_out_wind_speed:g} m/s)"
+            )
+    return cfg

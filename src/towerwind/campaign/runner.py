@@ -1,0 +1,275 @@
+"""Run a campaign on Dask: resumable, fault-isolating, one tidy table at the end.
+
+Layout of the output directory::
+
+    DIR/campaign.json          the validated configuration
+    DIR/model/<hash>.json      the tower model identified once for the campaign
+    DIR/cases/<hash>.json      one finished case: its parameters and metric rows
+    DIR/cases/<hash>.error.json  a failed case: its parameters and the error
+    DIR/cases/<hash>.nc        the case's record + estimates (save_netcdf: true)
+    DIR/results.parquet        one row per case and method (finished cases only)
+    DIR/status.json            {"complete": bool, "done": n, "failed": n, ...}
+
+A case's hash covers everything that determines its result (case parameters, the
+settings that affect it, the tower model, the turbine file and the towerwind
+version), so a re-run skips finished cases and recomputes changed ones. A failing
+case is recorded with its error and does not stop the others; ``status.json`` and
+the return value say ``complete=False`` while any case is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from towerwind._cache import atomic_write_bytes, atomic_write_text, content_hash
+from towerwind.campaign.config import CampaignConfig, CaseSpec, load_campaign
+from towerwind.exceptions import ConfigurationError
+
+__all__ = ["CampaignResult", "case_key", "run_campaign"]
+
+# settings that change a case's result (``save_netcdf`` and scheduling do not)
+_RESULT_KEYS = ("turbine", "duration", "methods", "measurement", "spinup", "dt",
+                "shear_exponent", "grid_points", "noise")
+
+
+@dataclass
+class CampaignResult:
+    """Outcome of :func:`run_campaign`."""
+
+    table: pd.DataFrame
+    done: int
+    failed: int
+    skipped: int
+    total: int
+    errors: dict[str, str] = field(default_factory=dict)
+    seconds: float = 0.0
+    out_dir: Path | None = None
+
+    @property
+    def complete(self) -> bool:
+        """True only when every case of the matrix finished."""
+        return self.failed == 0 and self.done + self.skipped == self.total
+
+
+def _version() -> str:
+    from towerwind import __version__
+
+    return __version__
+
+
+def _turbine_token(turbine: str) -> str:
+    from towerwind._cache import file_digest
+
+    p = Path(turbine)
+    return file_digest(p) if p.is_file() else turbine.lower()
+
+
+def case_key(spec: CaseSpec, cfg: CampaignConfig, model_hash: str) -> str:
+    """Content hash identifying one case's result."""
+    settings = cfg.model_dump(mode="json", include=set(_RESULT_KEYS))
+    settings["turbine"] = _turbine_token(cfg.turbine)
+    extra = {}
+    if spec.openfast_file:
+        from towerwind._cache import file_digest
+
+        extra["file_digest"] = file_digest(spec.openfast_file)
+    return content_hash({"case": spec.model_dump(mode="json"), "settings": settings,
+                         "model": model_hash, "version": _version(), **extra})
+
+
+def _rows_from_file(p: Path) -> list[dict[str, Any]]:
+    return json.loads(p.read_text())["rows"]
+
+
+def run_campaign(
+    config: CampaignConfig | str | Path | dict,
+    out_dir: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    case_runner: Callable[..., list[dict[str, Any]]] | None = None,
+) -> CampaignResult:
+    """Run every case of a campaign and write the results table.
+
+    Parameters
+    ----------
+    config : CampaignConfig or path or mapping
+        The campaign (validated before anything is scheduled).
+    out_dir : path
+        Output directory (created; finished cases in it are reused).
+    scheduler : str, optional
+        Address of an existing ``dask.distributed`` scheduler (``tcp://host:8786``).
+    workers : int, optional
+        Local worker processes of an embedded ``LocalCluster`` (default 2);
+        ``0`` runs the cases serially in this process, without Dask.
+    progress : bool
+        Show a progress bar with cases done/failed/remaining.
+    case_runner : callable, optional
+        ``f(spec_dict, config_dict, model_path) -> list of row dicts``; default
+        :func:`towerwind.campaign.cases.run_case` (simulate → estimate → evaluate).
+
+    Returns
+    -------
+    CampaignResult
+    """
+    cfg = config if isinstance(config, CampaignConfig) else load_campaign(config)
+    if scheduler is not None and workers is not None:
+        raise ConfigurationError("give either scheduler= (an existing cluster) or workers=, "
+                                 "not both")
+    if workers is not None and workers < 0:
+        raise ConfigurationError(f"workers must be >= 0, got {workers}")
+    out = Path(out_dir)
+    (out / "cases").mkdir(parents=True, exist_ok=True)
+    cfg_json = cfg.model_dump(mode="json")
+    atomic_write_text(out / "campaign.json", json.dumps(cfg_json, indent=2))
+    if case_runner is None:
+        from towerwind.campaign.cases import prepare_model, run_case
+
+        case_runner = run_case
+        model_path = prepare_model(cfg, out / "model", progress=progress)
+    else:
+        model_path = None
+    from towerwind._cache import file_digest
+
+    model_hash = file_digest(model_path) if model_path else "none"
+
+    specs = cfg.cases()
+    keys = [case_key(s, cfg, model_hash) for s in specs]
+    if len(set(keys)) != len(keys):
+        raise ConfigurationError("the case matrix has duplicate cases (repeated values in "
+                                 "wind_speeds, turbulence_intensities or seeds)")
+    todo = [(k, s) for k, s in zip(keys, specs, strict=True)
+            if not (out / "cases" / f"{k}.json").is_file()]
+    skipped = len(specs) - len(todo)
+    errors: dict[str, str] = {}
+    t0 = time.perf_counter()
+
+    def record_ok(key: str, spec: CaseSpec, rows: list[dict[str, Any]]) -> None:
+        payload = {"key": key, "case": spec.model_dump(mode="json"), "rows": rows}
+        atomic_write_text(out / "cases" / f"{key}.json", json.dumps(payload, indent=1))
+        (out / "cases" / f"{key}.error.json").unlink(missing_ok=True)
+
+    def record_err(key: str, spec: CaseSpec, err: str) -> None:
+        errors[spec.label()] = err.strip().splitlines()[-1] if err.strip() else "error"
+        payload = {"key": key, "case": spec.model_dump(mode="json"), "error": err}
+        atomic_write_text(out / "cases" / f"{key}.error.json", json.dumps(payload, indent=1))
+
+    nc_dir = str(out / "cases") if cfg.save_netcdf else None
+    args = [(s.model_dump(mode="json"), cfg_json, str(model_path) if model_path else None,
+             nc_dir, k) for k, s in todo]
+    with _Progress(len(specs), skipped, enabled=progress) as bar:
+        if workers == 0:
+            for (key, spec), a in zip(todo, args, strict=True):
+                try:
+                    record_ok(key, spec, _call(case_runner, *a))
+                    bar.advance(ok=True)
+                except Exception:
+                    record_err(key, spec, traceback.format_exc())
+                    bar.advance(ok=False)
+        else:
+            _run_dask(todo, args, case_runner, scheduler, workers or 2, record_ok, record_err, bar)
+
+    rows: list[dict[str, Any]] = []
+    done = 0
+    for k in keys:
+        p = out / "cases" / f"{k}.json"
+        if p.is_file():
+            done += 1
+            rows.extend(_rows_from_file(p))
+    table = pd.DataFrame(rows)
+    failed = len(specs) - done
+    result = CampaignResult(table=table, done=done - skipped, failed=failed, skipped=skipped,
+                            total=len(specs), errors=errors,
+                            seconds=time.perf_counter() - t0, out_dir=out)
+    buf = table.to_parquet(index=False) if len(table) else pd.DataFrame().to_parquet()
+    atomic_write_bytes(out / "results.parquet", buf)
+    status = {"complete": result.complete, "total": len(specs), "done": done,
+              "failed": failed, "errors": errors, "seconds": result.seconds}
+    atomic_write_text(out / "status.json", json.dumps(status, indent=2))
+    return result
+
+
+def _call(runner: Callable, spec: dict, cfg: dict, model: str | None, nc_dir: str | None,
+          key: str) -> list[dict[str, Any]]:
+    return runner(spec, cfg, model, nc_dir=nc_dir, key=key)
+
+
+def _run_dask(todo, args, runner, scheduler, n_workers, record_ok, record_err, bar) -> None:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=50)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout=30)
+        except OSError as exc:
+            raise ConfigurationError(f"cannot connect to the Dask scheduler {scheduler!r}: "
+                                     f"{exc}") from exc
+    try:
+        futures = {}
+        for (key, spec), a in zip(todo, args, strict=True):
+            # a worker that dies is handled by the scheduler (task re-run elsewhere);
+            # exceptions inside a case are deterministic, so no retries
+            f = client.submit(_call, runner, *a, key=f"towerwind-case-{key}", pure=False)
+            futures[f] = (key, spec)
+        for f in as_completed(futures):
+            key, spec = futures[f]
+            try:
+                rows = f.result()
+            except Exception:
+                record_err(key, spec, traceback.format_exc())
+                bar.advance(ok=False)
+            else:
+                record_ok(key, spec, rows)
+                bar.advance(ok=True)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class _Progress:
+    """Rich progress bar showing done / failed / remaining cases."""
+
+    def __init__(self, total: int, skipped: int, enabled: bool) -> None:
+        self.total, self.done, self.failed, self.enabled = total, skipped, 0, enabled
+        self._p = None
+
+    def _desc(self) -> str:
+        rem = self.total - self.done - self.failed
+        return f"cases: {self.done} done, {self.failed} failed, {rem} remaining"
+
+    def __enter__(self) -> _Progress:
+        if self.enabled:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self._p = Progress(TextColumn("{task.description}"), BarColumn(),
+                               TimeElapsedColumn(), transient=False)
+            self._p.start()
+            self._task = self._p.add_task(self._desc(), total=self.total, completed=self.done)
+        return self
+
+    def advance(self, ok: bool) -> None:
+        if ok:
+            self.done += 1
+        else:
+            self.failed += 1
+        if self._p is not None:
+            self._p.update(self._task, completed=self.done + self.failed,
+                           description=self._desc())
+
+    def __exit__(self, *exc: object) -> None:
+        if self._p is not None:
+            self._p.stop()
