@@ -1,0 +1,69 @@
+"""``towerwind estimate``: thrust and rotor-effective wind from a record."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("estimate")
+    def estimate(
+        data: Path = typer.Argument(..., help="Record (.outb/.nc/.parquet/.csv)"),
+        turbine: str = typer.Option(..., "--turbine", help="Built-in name, .yaml or .fst"),
+        model: Path = typer.Option(None, "--model", help="Tower model JSON (towerwind sysid)"),
+        measurement: str = typer.Option(None, "--measurement",
+                                        help="TTDspFA | YawBrTAxp | TwrBsMyt (must be the "
+                                             "model's output; default: the model's)"),
+        method: list[str] = typer.Option(["fused"], "--method",
+                                         help="rls | augmented | rotor-ekf | fused (repeatable)"),
+        t_min: float = typer.Option(60.0, "--t-min", help="Start of the scored window (s)"),
+        noise_deflection: float = typer.Option(0.001, "--noise-deflection",
+                                               help="TTDspFA sensor noise added (m RMS)"),
+        noise_accel: float = typer.Option(0.08, "--noise-accel",
+                                          help="YawBrTAxp sensor noise added (m/s^2 RMS)"),
+        noise_moment: float = typer.Option(1e5, "--noise-moment",
+                                           help="TwrBsMyt sensor noise added (N m RMS)"),
+        seed: int = typer.Option(0, "--seed", help="Seed of the sensor noise"),
+        calibration_record: Path = typer.Option(
+            None, "--calibration-record",
+            help="Record with known RtAeroFxh/RtAeroMxh and RtVAvgxh (or lidar) to calibrate "
+                 "the BEM thrust/torque scale; default: uncalibrated"),
+        out: Path = typer.Option(..., "--out", help="Output .nc or .parquet"),
+        json_: bool = typer.Option(False, "--json", help="Print metrics as JSON"),
+    ) -> None:
+        """Estimate thrust and rotor-effective wind; score against truth channels if present."""
+        from towerwind.cli._common import dumps
+        from towerwind.estimate.inverse_aero import AeroSurface
+        from towerwind.estimate.pipeline import calibrate, estimate_record, score
+        from towerwind.estimate.tower import TowerModel
+        from towerwind.exceptions import ConfigurationError
+        from towerwind.io import read_record, write_record
+        from towerwind.turbine import load_turbine
+
+        ds = read_record(data)
+        t = load_turbine(turbine)
+        tm = TowerModel.load(model) if model is not None else None
+        if tm is not None and measurement is not None and measurement not in tm.output_names:
+            raise ConfigurationError(f"--measurement {measurement} but the model {model} has "
+                                     f"output(s) {list(tm.output_names)}")
+        surf = AeroSurface.from_turbine(t)
+        cal = None
+        if calibration_record is not None:
+            cal = calibrate(surf, read_record(calibration_record), turbine=t)
+        noise = {"TTDspFA": noise_deflection, "YawBrTAxp": noise_accel, "TwrBsMyt": noise_moment}
+        methods = tuple(method)
+        run = tuple(dict.fromkeys(methods + ("rotor-ekf",)))
+        est = estimate_record(ds, turbine=t, model=tm, methods=run, surface=surf,
+                              calibration=cal, noise=noise, seed=seed)
+        write_record(est, out)
+        if json_:
+            res = score(est, ds, t_min=t_min)
+            report = {"methods": {m: res.get(m, {}) for m in methods},
+                      "baselines": {"hub_anemometer": res.get("hub_anemometer", {}),
+                                    "rotor-ekf": res.get("rotor-ekf", {})},
+                      "calibration": dict(cal) if cal else None, "out": str(out)}
+            typer.echo(dumps(report))
+        else:
+            typer.echo(f"wrote {out}")

@@ -1,0 +1,879 @@
+"""numba kernels of the estimators (private).
+
+Everything here works on float64 arrays in SI units and radians, with the tower
+model in its *scaled* coordinates (see :class:`towerwind.estimate.tower.TowerModel`).
+No validation, no objects: the public classes validate, pack and call these.
+
+Each online estimator keeps its state in ONE flat work buffer and its constants
+in ONE flat constant buffer, so a Python ``step`` is a single jitted call with
+two array arguments (unboxing arrays dominates numba's call overhead). The
+``*_run`` kernels loop over a whole record inside the jitted code.
+
+NumPy twins of the recursions live in the unit tests.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# ---------------------------------------------------------------------------
+# small dense helpers (n <= ~12): explicit loops beat LAPACK calls at this size
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _inv_small(S, out):
+    """Invert the symmetric positive definite p x p matrix S into ``out`` (Gauss-Jordan)."""
+    p = S.shape[0]
+    if p == 1:
+        out[0, 0] = 1.0 / S[0, 0]
+        return
+    a = S.copy()
+    for i in range(p):
+        for j in range(p):
+            out[i, j] = 1.0 if i == j else 0.0
+    for c in range(p):
+        piv = c
+        big = abs(a[c, c])
+        for r in range(c + 1, p):
+            if abs(a[r, c]) > big:
+                big = abs(a[r, c])
+                piv = r
+        if piv != c:
+            for j in range(p):
+                t = a[c, j]
+                a[c, j] = a[piv, j]
+                a[piv, j] = t
+                t = out[c, j]
+                out[c, j] = out[piv, j]
+                out[piv, j] = t
+        d = 1.0 / a[c, c]
+        for j in range(p):
+            a[c, j] *= d
+            out[c, j] *= d
+        for r in range(p):
+            if r != c:
+                f = a[r, c]
+                if f != 0.0:
+                    for j in range(p):
+                        a[r, j] -= f * a[c, j]
+                        out[r, j] -= f * out[c, j]
+
+
+# ---------------------------------------------------------------------------
+# Thesis KF + RLS input estimator (eqs 4.45-4.56)
+# ---------------------------------------------------------------------------
+#
+# const layout (n states, p outputs), model in scaled coordinates:
+#   [n, p, gamma, A(n*n), B(n), C(p*n), D(p), Q(n*n), R(p*p)]
+# work layout:
+#   [F, Prls, x(n), P(n*n), G(n), dropouts, S(p*p), K(n*p), frozen, scratch(2*n*n + 2*n*p)]
+# G is M_k B (the thesis M_k of eq 4.53 applied to B): it carries the same
+# information with O(n^2) instead of O(n^3) work, and lets a direct feedthrough
+# D (acceleration, moment outputs) enter Lambda_k; with D = 0 it is exactly
+# Lambda_k = H (A M_{k-1} + I) B of eq 4.52.
+# "frozen": once the Riccati recursion (4.46)-(4.49) has converged (relative change
+# of P below 1e-13), P, S and K are constant to machine precision and are no longer
+# recomputed; a dropout unfreezes them.
+
+_FREEZE_TOL = 1e-13
+
+
+@njit(cache=True)
+def rls_sizes(n, p):
+    nconst = 3 + n * n + n + p * n + p + n * n + p * p
+    nwork = 2 + n + n * n + n + 1 + p * p + n * p + 1 + 2 * n * n + 2 * n * p
+    return nconst, nwork
+
+
+@njit(cache=True)
+def _riccati(n, p, A, C, Q, R, P, S, K, T1, T2, PCt, Si):
+    """One predict + update of the covariance; returns the relative change of P."""
+    # T1 = A P ; T2 = T1 A^T + Q  (predicted covariance)
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += A[i, k] * P[k, j]
+            T1[i, j] = acc
+    for i in range(n):
+        for j in range(n):
+            acc = Q[i, j]
+            for k in range(n):
+                acc += T1[i, k] * A[j, k]
+            T2[i, j] = acc
+    for i in range(n):
+        for j in range(p):
+            acc = 0.0
+            for k in range(n):
+                acc += T2[i, k] * C[j, k]
+            PCt[i, j] = acc
+    for i in range(p):
+        for j in range(p):
+            acc = R[i, j]
+            for k in range(n):
+                acc += C[i, k] * PCt[k, j]
+            S[i, j] = acc
+    _inv_small(S, Si)
+    for i in range(n):
+        for j in range(p):
+            acc = 0.0
+            for k in range(p):
+                acc += PCt[i, k] * Si[k, j]
+            K[i, j] = acc
+    # P = (I - K C) Ppred, symmetrised
+    num = 0.0
+    den = 0.0
+    for i in range(n):
+        for j in range(n):
+            acc = T2[i, j]
+            for k in range(p):
+                acc -= K[i, k] * PCt[j, k]
+            T1[i, j] = acc
+    for i in range(n):
+        for j in range(n):
+            v = 0.5 * (T1[i, j] + T1[j, i])
+            d = v - P[i, j]
+            num += d * d
+            den += v * v
+            P[i, j] = v
+    return math.sqrt(num / den) if den > 0 else 0.0
+
+
+@njit(cache=True)
+def rls_step(const, work, y):
+    """One step of the thesis estimator; ``y`` (p,) scaled, NaN = dropout. Returns F_hat."""
+    n = int(const[0])
+    p = int(const[1])
+    gam = const[2]
+    o = 3
+    A = const[o:o + n * n].reshape((n, n))
+    o += n * n
+    B = const[o:o + n]
+    o += n
+    C = const[o:o + p * n].reshape((p, n))
+    o += p * n
+    D = const[o:o + p]
+    o += p
+    Q = const[o:o + n * n].reshape((n, n))
+    o += n * n
+    R = const[o:o + p * p].reshape((p, p))
+
+    w = 2
+    x = work[w:w + n]
+    w += n
+    P = work[w:w + n * n].reshape((n, n))
+    w += n * n
+    G = work[w:w + n]
+    w += n
+    idrop = w
+    w += 1
+    S = work[w:w + p * p].reshape((p, p))
+    w += p * p
+    K = work[w:w + n * p].reshape((n, p))
+    w += n * p
+    ifro = w
+    w += 1
+    T1 = work[w:w + n * n].reshape((n, n))
+    w += n * n
+    T2 = work[w:w + n * n].reshape((n, n))
+    w += n * n
+    PCt = work[w:w + n * p].reshape((n, p))
+    w += n * p
+    xp = work[w:w + n]  # reuse scratch (n * p >= n)
+    valid = True
+    for i in range(p):
+        if not math.isfinite(y[i]):
+            valid = False
+    # (4.45) prediction without the input
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += A[i, k] * x[k]
+        xp[i] = acc
+    # A G_{k-1} + B = (A M_{k-1} + I) B, kept in T2[0] ... use a local array
+    AG = np.empty(n)
+    for i in range(n):
+        acc = B[i]
+        for k in range(n):
+            acc += A[i, k] * G[k]
+        AG[i] = acc
+    if not valid:
+        # dropout: predict only and hold the input estimate
+        for i in range(n):
+            x[i] = xp[i]
+            G[i] = AG[i]
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for k in range(n):
+                    acc += A[i, k] * P[k, j]
+                T1[i, j] = acc
+        for i in range(n):
+            for j in range(n):
+                acc = Q[i, j]
+                for k in range(n):
+                    acc += T1[i, k] * A[j, k]
+                P[i, j] = acc
+        work[idrop] += 1.0
+        work[ifro] = 0.0
+        return work[0]
+    if work[ifro] == 0.0:
+        Si = np.empty((p, p))
+        rel = _riccati(n, p, A, C, Q, R, P, S, K, T1, T2, PCt, Si)  # (4.46)-(4.49)
+        if rel < _FREEZE_TOL:
+            work[ifro] = 1.0
+    # (4.50) innovation without the input; (4.51)
+    z = np.empty(p)
+    for i in range(p):
+        acc = y[i]
+        for k in range(n):
+            acc -= C[i, k] * xp[k]
+        z[i] = acc
+    for i in range(n):
+        acc = xp[i]
+        for j in range(p):
+            acc += K[i, j] * z[j]
+        x[i] = acc
+    # (4.52) Lambda_k (+ D) and (4.53) applied to B: G_k = (I - K C) AG - K D
+    Lam = np.empty(p)
+    for i in range(p):
+        acc = D[i]
+        for k in range(n):
+            acc += C[i, k] * AG[k]
+        Lam[i] = acc
+    for i in range(n):
+        acc = AG[i]
+        for j in range(p):
+            acc -= K[i, j] * (Lam[j])
+        G[i] = acc
+    # RLS with fading factor (4.54)-(4.56); s(k) = S_k
+    F = work[0]
+    Pr = work[1] / gam
+    if p == 1:
+        Kr = Pr * Lam[0] / (Lam[0] * Pr * Lam[0] + S[0, 0])
+        F = F + Kr * (z[0] - Lam[0] * F)
+        Pr = (1.0 - Kr * Lam[0]) * Pr
+    else:
+        M = np.empty((p, p))
+        for i in range(p):
+            for j in range(p):
+                M[i, j] = Lam[i] * Pr * Lam[j] + S[i, j]
+        Mi = np.empty((p, p))
+        _inv_small(M, Mi)
+        KL = 0.0
+        dF = 0.0
+        for j in range(p):
+            kr = 0.0
+            for i in range(p):
+                kr += Pr * Lam[i] * Mi[i, j]
+            dF += kr * (z[j] - Lam[j] * F)
+            KL += kr * Lam[j]
+        F = F + dF
+        Pr = (1.0 - KL) * Pr
+    work[0] = F
+    work[1] = Pr
+    return F
+
+
+@njit(cache=True)
+def rls_run(const, work, Y, F_out, flag_out):
+    """Whole record: Y (T, p) scaled; writes F_hat (T,) and flags (T,) (1 = dropout)."""
+    T = Y.shape[0]
+    for k in range(T):
+        y = Y[k]
+        ok = True
+        for i in range(y.shape[0]):
+            if not math.isfinite(y[i]):
+                ok = False
+        F_out[k] = rls_step(const, work, y)
+        flag_out[k] = 0 if ok else 1
+
+
+# ---------------------------------------------------------------------------
+# Augmented (joint input-state) Kalman filter: thrust as a random walk or an
+# integrated random walk (Lourens et al. 2012; Branlard et al. 2020)
+# ---------------------------------------------------------------------------
+#
+# const layout (N = n + m augmented states, p outputs):
+#   [N, p, iF, Aa(N*N), Ca(p*N), Qa(N*N), R(p*p)]    iF = index of F in the state
+# work layout: [x(N), P(N*N), dropouts, S(p*p), K(N*p), frozen, scratch(2*N*N + 2*N*p)]
+# x, P are the *predicted* x_{k|k-1}, P_{k|k-1}; K is the filter gain of the update.
+
+
+@njit(cache=True)
+def akf_sizes(N, p):
+    return (3 + N * N + p * N + N * N + p * p,
+            N + N * N + 1 + p * p + N * p + 1 + 2 * N * N + 2 * N * p)
+
+
+@njit(cache=True)
+def akf_step(const, work, y):
+    N = int(const[0])
+    p = int(const[1])
+    iF = int(const[2])
+    o = 3
+    A = const[o:o + N * N].reshape((N, N))
+    o += N * N
+    C = const[o:o + p * N].reshape((p, N))
+    o += p * N
+    Q = const[o:o + N * N].reshape((N, N))
+    o += N * N
+    R = const[o:o + p * p].reshape((p, p))
+    x = work[0:N]
+    w = N
+    P = work[w:w + N * N].reshape((N, N))
+    w += N * N
+    idrop = w
+    w += 1
+    S = work[w:w + p * p].reshape((p, p))
+    w += p * p
+    K = work[w:w + N * p].reshape((N, p))
+    w += N * p
+    ifro = w
+    w += 1
+    T1 = work[w:w + N * N].reshape((N, N))
+    w += N * N
+    T2 = work[w:w + N * N].reshape((N, N))
+    w += N * N
+    PCt = work[w:w + N * p].reshape((N, p))
+    valid = True
+    for i in range(p):
+        if not math.isfinite(y[i]):
+            valid = False
+    xu = np.empty(N)
+    if valid:
+        if work[ifro] == 0.0:
+            for i in range(N):
+                for j in range(p):
+                    acc = 0.0
+                    for k in range(N):
+                        acc += P[i, k] * C[j, k]
+                    PCt[i, j] = acc
+            for i in range(p):
+                for j in range(p):
+                    acc = R[i, j]
+                    for k in range(N):
+                        acc += C[i, k] * PCt[k, j]
+                    S[i, j] = acc
+            Si = np.empty((p, p))
+            _inv_small(S, Si)
+            for i in range(N):
+                for j in range(p):
+                    acc = 0.0
+                    for k in range(p):
+                        acc += PCt[i, k] * Si[k, j]
+                    K[i, j] = acc
+            # P_{k|k} = P - K C P (optimal gain), into T1
+            for i in range(N):
+                for j in range(N):
+                    acc = P[i, j]
+                    for k in range(p):
+                        acc -= K[i, k] * PCt[j, k]
+                    T1[i, j] = acc
+        z = np.empty(p)
+        for i in range(p):
+            acc = y[i]
+            for k in range(N):
+                acc -= C[i, k] * x[k]
+            z[i] = acc
+        for i in range(N):
+            acc = x[i]
+            for j in range(p):
+                acc += K[i, j] * z[j]
+            xu[i] = acc
+    else:
+        for i in range(N):
+            xu[i] = x[i]
+            for j in range(N):
+                T1[i, j] = P[i, j]
+        work[idrop] += 1.0
+        work[ifro] = 0.0
+    F = xu[iF]
+    for i in range(N):
+        acc = 0.0
+        for k in range(N):
+            acc += A[i, k] * xu[k]
+        x[i] = acc
+    if work[ifro] == 0.0:
+        # P_{k+1|k} = A P_{k|k} A^T + Q, symmetrised; freeze once converged
+        for i in range(N):
+            for j in range(N):
+                acc = 0.0
+                for k in range(N):
+                    acc += A[i, k] * T1[k, j]
+                T2[i, j] = acc
+        num = 0.0
+        den = 0.0
+        for i in range(N):
+            for j in range(N):
+                acc = Q[i, j]
+                for k in range(N):
+                    acc += T2[i, k] * A[j, k]
+                T1[i, j] = acc
+        for i in range(N):
+            for j in range(N):
+                v = 0.5 * (T1[i, j] + T1[j, i])
+                d = v - P[i, j]
+                num += d * d
+                den += v * v
+                P[i, j] = v
+        if valid and den > 0 and math.sqrt(num / den) < _FREEZE_TOL:
+            work[ifro] = 1.0
+    return F
+
+
+@njit(cache=True)
+def akf_run(const, work, Y, F_out, flag_out):
+    T = Y.shape[0]
+    for k in range(T):
+        y = Y[k]
+        ok = True
+        for i in range(y.shape[0]):
+            if not math.isfinite(y[i]):
+                ok = False
+        F_out[k] = akf_step(const, work, y)
+        flag_out[k] = 0 if ok else 1
+
+
+# ---------------------------------------------------------------------------
+# Aerodynamic tables: regular grids, bilinear interpolation with derivatives
+# ---------------------------------------------------------------------------
+#
+# A table is (x0, dx, nx, y0, dy, ny, values(nx*ny)) flattened into a const buffer
+# at offset ``o``; helpers take the buffer and the offset.
+
+
+@njit(cache=True)
+def _cell(v, v0, dv, nv):
+    f = (v - v0) / dv
+    if f < 0.0:
+        f = 0.0
+    elif f > nv - 1.000001:
+        f = nv - 1.000001
+    i = int(f)
+    return i, f - i
+
+
+@njit(cache=True)
+def table_eval(buf, o, xv, yv):
+    """Bilinear value and partial derivatives (d/dx, d/dy) of the table at ``buf[o:]``."""
+    x0 = buf[o]
+    dx = buf[o + 1]
+    nx = int(buf[o + 2])
+    y0 = buf[o + 3]
+    dy = buf[o + 4]
+    ny = int(buf[o + 5])
+    i, tx = _cell(xv, x0, dx, nx)
+    j, ty = _cell(yv, y0, dy, ny)
+    b = o + 6
+    v00 = buf[b + i * ny + j]
+    v01 = buf[b + i * ny + j + 1]
+    v10 = buf[b + (i + 1) * ny + j]
+    v11 = buf[b + (i + 1) * ny + j + 1]
+    val = (v00 * (1 - tx) * (1 - ty) + v10 * tx * (1 - ty) + v01 * (1 - tx) * ty
+           + v11 * tx * ty)
+    ddx = ((v10 - v00) * (1 - ty) + (v11 - v01) * ty) / dx
+    ddy = ((v01 - v00) * (1 - tx) + (v11 - v10) * tx) / dy
+    return val, ddx, ddy
+
+
+@njit(cache=True)
+def table_size(nx, ny):
+    return 6 + nx * ny
+
+
+# ---------------------------------------------------------------------------
+# Inverse aerodynamics: lambda from (c = C_T/lambda^2, pitch), thesis eq 4.57
+# ---------------------------------------------------------------------------
+#
+# inv buffer: [kind, R, k_T, payload...]; k_T is the thrust calibration factor
+# (C_T,cal = k_T C_T, so the model's c is 2F/(k_T rho pi R^4 Omega^2)).
+# kind 0 (table): payload = table on (pitch rad, log c) of lambda (operating branch).
+# kind 1 (mlp): payload = [n_layers, act, xm0, xm1, xs0, xs1, ym, ys,
+#                          shapes(2*L), weights..., biases...] on inputs (log c, pitch rad).
+# flags: 0 ok, 1 not operating (Omega <= 0), 2 outside the table (clipped),
+#        3 missing input (NaN thrust or pitch)
+
+
+@njit(cache=True)
+def _mlp_one(inv, o, x0, x1):
+    L = int(inv[o])
+    act = int(inv[o + 1])
+    h = np.empty(64)
+    g = np.empty(64)
+    # fastmath-free exact tanh keeps the NumPy twin bit-comparable
+    h[0] = (x0 - inv[o + 2]) / inv[o + 4]
+    h[1] = (x1 - inv[o + 3]) / inv[o + 5]
+    ym = inv[o + 6]
+    ys = inv[o + 7]
+    sh = o + 8
+    ow = sh + 2 * L
+    nw = 0
+    for li in range(L):
+        nw += int(inv[sh + 2 * li]) * int(inv[sh + 2 * li + 1])
+    ob = ow + nw
+    for li in range(L):
+        a = int(inv[sh + 2 * li])
+        b = int(inv[sh + 2 * li + 1])
+        for j in range(b):
+            s = inv[ob + j]
+            for i in range(a):
+                s += h[i] * inv[ow + i * b + j]
+            if li < L - 1:
+                if act == 0:
+                    s = math.tanh(s)
+                elif s < 0.0:
+                    s = 0.0
+            g[j] = s
+        for j in range(b):
+            h[j] = g[j]
+        ow += a * b
+        ob += b
+    return h[0] * ys + ym
+
+
+@njit(cache=True)
+def invert_one(inv, F, om, pit, rho):
+    """Rotor-effective wind (m/s) and a flag from thrust F (N), Omega (rad/s), pitch (rad)."""
+    if not (om > 1e-3):
+        return np.nan, 1
+    if not (math.isfinite(F) and math.isfinite(pit)):
+        return np.nan, 3
+    R = inv[1]
+    kT = inv[2]
+    c = 2.0 * F / (kT * rho * math.pi * R ** 4 * om * om)
+    kind = int(inv[0])
+    o = 3
+    flag = 0
+    if kind == 0:
+        x0 = inv[o]
+        dx = inv[o + 1]
+        nx = int(inv[o + 2])
+        y0 = inv[o + 3]
+        dy = inv[o + 4]
+        ny = int(inv[o + 5])
+        if c <= 0.0:
+            lc = y0
+            flag = 2
+        else:
+            lc = math.log(c)
+            if lc < y0 or lc > y0 + dy * (ny - 1):
+                flag = 2
+        if pit < x0 or pit > x0 + dx * (nx - 1):
+            flag = 2
+        lam, _, _ = table_eval(inv, o, pit, lc)
+    else:
+        if c <= 1e-12:
+            c = 1e-12
+            flag = 2
+        lam = _mlp_one(inv, o, math.log(c), pit)
+    if not (lam > 0.05):
+        lam = 0.05
+        flag = 2
+    return R * om / lam, flag
+
+
+@njit(cache=True)
+def invert_run(inv, F, om, pit, rho, U_out, flag_out):
+    for k in range(F.shape[0]):
+        U, fl = invert_one(inv, F[k], om[k], pit[k], rho[k])
+        U_out[k] = U
+        flag_out[k] = fl
+
+
+@njit(cache=True)
+def rls_step_wind(const, work, y, inv, om, pit, rho, u_off, u_sc, out):
+    """Thesis KF+RLS step followed by the inverse; out = [F (N), U (m/s), flag]."""
+    F = u_off + u_sc * rls_step(const, work, y)
+    U, fl = invert_one(inv, F, om, pit, rho)
+    out[0] = F
+    out[1] = U
+    out[2] = fl
+
+
+@njit(cache=True)
+def akf_step_wind(const, work, y, inv, om, pit, rho, u_off, u_sc, out):
+    F = u_off + u_sc * akf_step(const, work, y)
+    U, fl = invert_one(inv, F, om, pit, rho)
+    out[0] = F
+    out[1] = U
+    out[2] = fl
+
+
+# ---------------------------------------------------------------------------
+# Rotor-speed EKF (ROSCO WE_Mode 2 structure) and the fused rotor + tower EKF
+# ---------------------------------------------------------------------------
+#
+# Aero const block: [R, rho, J, Ngear, eta, ct_scale, cq_scale, CT table, CQ table]
+# Tables on (pitch rad, lambda).
+
+
+@njit(cache=True)
+def _aero(ab, U, om, pit):
+    """Thrust (N), aero torque (N m) and their derivatives w.r.t. U and Omega."""
+    R = ab[0]
+    rho = ab[1]
+    kt = ab[5]
+    kq = ab[6]
+    nx = int(ab[7 + 2])
+    ny = int(ab[7 + 5])
+    oq = 7 + 6 + nx * ny
+    Uc = U if U > 0.5 else 0.5
+    omc = om if om > 1e-3 else 1e-3
+    lam = omc * R / Uc
+    ct, _, dct = table_eval(ab, 7, pit, lam)
+    cq, _, dcq = table_eval(ab, oq, pit, lam)
+    ct *= kt
+    dct *= kt
+    cq *= kq
+    dcq *= kq
+    qa = 0.5 * rho * math.pi * R * R
+    F = qa * ct * Uc * Uc
+    Qa = qa * R * cq * Uc * Uc
+    dlam_dU = -lam / Uc
+    dlam_dom = R / Uc
+    dF_dU = qa * (2.0 * ct * Uc + dct * dlam_dU * Uc * Uc)
+    dF_dom = qa * dct * dlam_dom * Uc * Uc
+    dQ_dU = qa * R * (2.0 * cq * Uc + dcq * dlam_dU * Uc * Uc)
+    dQ_dom = qa * R * dcq * dlam_dom * Uc * Uc
+    return F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom
+
+
+@njit(cache=True)
+def aero_size(ntab_ct, ntab_cq):
+    return 7 + ntab_ct + ntab_cq
+
+
+@njit(cache=True)
+def aero_loads_run(ab, U, om, pit, F_out, Q_out):
+    for k in range(U.shape[0]):
+        F, Qa, _, _, _, _ = _aero(ab, U[k], om[k], pit[k])
+        F_out[k] = F
+        Q_out[k] = Qa
+
+
+# Rotor EKF const: [dt, L, TI, Rm, q11, q33, aero block...]
+# work: [om, vt, vm, P(9), count]
+
+
+@njit(cache=True)
+def rotor_ekf_step(const, work, om_meas, pit, qgen):
+    """ROSCO-style EKF on J dOmega/dt = Q_a(v_t + v_m) - N Q_g; returns v_t + v_m."""
+    dt = const[0]
+    L = const[1]
+    TI = const[2]
+    Rm = const[3]
+    q11 = const[4]
+    q33 = const[5]
+    ab = const[6:]
+    J = ab[2]
+    Ng = ab[3]
+    eta = ab[4]
+    om = work[0]
+    vt = work[1]
+    vm = work[2]
+    P = work[3:12].reshape((3, 3))
+    v = vt + vm
+    F, Qa, _, _, dQ_dU, dQ_dom = _aero(ab, v, om, pit)
+    vmc = vm if vm > 0.5 else 0.5
+    a22 = -math.pi * vmc / (2.0 * L)
+    Fj = np.zeros((3, 3))
+    Fj[0, 0] = dQ_dom / J
+    Fj[0, 1] = dQ_dU / J
+    Fj[0, 2] = dQ_dU / J
+    Fj[1, 1] = a22
+    A = np.eye(3) + dt * Fj
+    Qc = np.zeros((3, 3))
+    Qc[0, 0] = q11
+    Qc[1, 1] = math.pi * vmc ** 3 * TI * TI / L
+    Qc[2, 2] = q33
+    # prediction (explicit Euler of the rotor equation, as ROSCO)
+    om_p = om + dt * (Qa - Ng * qgen / eta) / J
+    vt_p = vt + dt * a22 * vt
+    vm_p = vm
+    Pp = A @ P @ A.T + dt * Qc
+    if math.isfinite(om_meas):
+        S = Pp[0, 0] + Rm
+        K0 = Pp[0, 0] / S
+        K1 = Pp[1, 0] / S
+        K2 = Pp[2, 0] / S
+        e = om_meas - om_p
+        om_p += K0 * e
+        vt_p += K1 * e
+        vm_p += K2 * e
+        Kv = np.array([K0, K1, K2])
+        for i in range(3):
+            for j in range(3):
+                P[i, j] = Pp[i, j] - Kv[i] * Pp[0, j]
+    else:
+        P[:, :] = Pp
+        work[12] += 1.0
+    if vm_p < 0.5:
+        vm_p = 0.5
+    work[0] = om_p
+    work[1] = vt_p
+    work[2] = vm_p
+    return vt_p + vm_p
+
+
+@njit(cache=True)
+def rotor_ekf_run(const, work, om, pit, qgen, U_out, om_out):
+    for k in range(om.shape[0]):
+        U_out[k] = rotor_ekf_step(const, work, om[k], pit[k], qgen[k])
+        om_out[k] = work[0]
+
+
+# Fused EKF: states s = [Omega, x_tower (n), U, b] where U is the rotor-effective
+# (relative) wind, a random walk, and b a slow thrust-model bias (random walk,
+# in scaled thrust units). Measurements: rotor speed and the p tower outputs.
+# const: [dt, n, p, qom, qU, qb, rom, u_off, u_scale, A(n*n), B(n), C(p*n), D(p),
+#         Qx(n*n), Ry(p*p), aero block...]
+# work: [s(N), P(N*N), count, F_last]  with N = n + 3
+
+
+@njit(cache=True)
+def fused_sizes(n, p, naero):
+    nconst = 9 + n * n + n + p * n + p + n * n + p * p + naero
+    N = n + 3
+    return nconst, N + N * N + 2
+
+
+@njit(cache=True)
+def fused_step(const, work, om_meas, y, pit, qgen):
+    dt = const[0]
+    n = int(const[1])
+    p = int(const[2])
+    qom = const[3]
+    qU = const[4]
+    qb = const[5]
+    rom = const[6]
+    u_off = const[7]
+    u_sc = const[8]
+    o = 9
+    A = const[o:o + n * n].reshape((n, n))
+    o += n * n
+    B = const[o:o + n]
+    o += n
+    C = const[o:o + p * n].reshape((p, n))
+    o += p * n
+    D = const[o:o + p]
+    o += p
+    Qx = const[o:o + n * n].reshape((n, n))
+    o += n * n
+    Ry = const[o:o + p * p].reshape((p, p))
+    o += p * p
+    ab = const[o:]
+    J = ab[2]
+    Ng = ab[3]
+    eta = ab[4]
+    N = n + 3
+    s = work[0:N]
+    P = work[N:N + N * N].reshape((N, N))
+    iU = n + 1
+    ib = n + 2
+    om = s[0]
+    U = s[iU]
+    b = s[ib]
+    F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = _aero(ab, U, om, pit)
+    Fs = (F - u_off) / u_sc + b  # scaled thrust input of the tower model
+    # measurement update first (state is the prediction x_{k|k-1})
+    nm = p + 1
+    Hm = np.zeros((nm, N))
+    ym = np.empty(nm)
+    yp = np.empty(nm)
+    Rm = np.zeros((nm, nm))
+    ym[0] = om_meas
+    yp[0] = om
+    Hm[0, 0] = 1.0
+    Rm[0, 0] = rom
+    for i in range(p):
+        ym[1 + i] = y[i]
+        acc = D[i] * Fs
+        for j in range(n):
+            acc += C[i, j] * s[1 + j]
+            Hm[1 + i, 1 + j] = C[i, j]
+        yp[1 + i] = acc
+        Hm[1 + i, 0] = D[i] * dF_dom / u_sc
+        Hm[1 + i, iU] = D[i] * dF_dU / u_sc
+        Hm[1 + i, ib] = D[i]
+        for j in range(p):
+            Rm[1 + i, 1 + j] = Ry[i, j]
+    # drop the rows of missing measurements
+    keep = np.zeros(nm, dtype=np.bool_)
+    nk = 0
+    for i in range(nm):
+        if math.isfinite(ym[i]):
+            keep[i] = True
+            nk += 1
+    if nk < nm:
+        work[N + N * N] += 1.0
+    if nk > 0:
+        H = np.empty((nk, N))
+        e = np.empty(nk)
+        Rk = np.empty((nk, nk))
+        r = 0
+        for i in range(nm):
+            if keep[i]:
+                H[r] = Hm[i]
+                e[r] = ym[i] - yp[i]
+                c = 0
+                for j in range(nm):
+                    if keep[j]:
+                        Rk[r, c] = Rm[i, j]
+                        c += 1
+                r += 1
+        PHt = P @ H.T
+        S = H @ PHt + Rk
+        Si = np.empty((nk, nk))
+        _inv_small(S, Si)
+        K = PHt @ Si
+        s[:] = s + K @ e
+        IKH = np.eye(N) - K @ H
+        P[:, :] = IKH @ P @ IKH.T + K @ Rk @ K.T
+    om = s[0]
+    U = s[iU]
+    b = s[ib]
+    if U < 0.5:
+        U = 0.5
+        s[iU] = U
+    F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = _aero(ab, U, om, pit)
+    Fs = (F - u_off) / u_sc + b
+    work[N + N * N + 1] = u_off + u_sc * Fs
+    # prediction
+    Aj = np.eye(N)
+    Aj[0, 0] = 1.0 + dt * dQ_dom / J
+    Aj[0, iU] = dt * dQ_dU / J
+    for i in range(n):
+        for j in range(n):
+            Aj[1 + i, 1 + j] = A[i, j]
+        Aj[1 + i, 0] = B[i] * dF_dom / u_sc
+        Aj[1 + i, iU] = B[i] * dF_dU / u_sc
+        Aj[1 + i, ib] = B[i]
+    xt = A @ s[1:1 + n] + B * Fs
+    s[0] = om + dt * (Qa - Ng * qgen / eta) / J
+    for i in range(n):
+        s[1 + i] = xt[i]
+    Qf = np.zeros((N, N))
+    Qf[0, 0] = qom
+    for i in range(n):
+        for j in range(n):
+            Qf[1 + i, 1 + j] = Qx[i, j]
+    Qf[iU, iU] = qU
+    Qf[ib, ib] = qb
+    P[:, :] = Aj @ P @ Aj.T + Qf
+    return U
+
+
+@njit(cache=True)
+def fused_run(const, work, om, Y, pit, qgen, U_out, F_out, flag_out):
+    n = int(const[1])
+    N = n + 3
+    for k in range(om.shape[0]):
+        before = work[N + N * N]
+        U_out[k] = fused_step(const, work, om[k], Y[k], pit[k], qgen[k])
+        F_out[k] = work[N + N * N + 1]
+        flag_out[k] = 1 if work[N + N * N] > before else 0

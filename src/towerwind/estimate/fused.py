@@ -1,0 +1,266 @@
+"""Fused rotor + tower extended Kalman filter for the rotor-effective wind.
+
+States s = [Omega, x_tower (n), U, b]:
+
+* Omega (rad/s): rotor speed, J dOmega/dt = Q_a(U, Omega, beta) - N Q_g / eta;
+* x_tower: the identified tower model (sysid), driven by the aerodynamic thrust
+  F(U, Omega, beta) = 1/2 rho pi R^2 C_T(lambda, beta) U^2 from the BEM surface;
+* U (m/s): rotor-effective *relative* wind (what the rotor sees, cf. AeroDyn's
+  ``RtVAvgxh``), a random walk;
+* b: a slow bias of the thrust model in the tower's scaled input units (absorbs the
+  BEM-vs-reality thrust error at low frequency so it does not bias U).
+
+Measurements: rotor speed and the tower outputs (deflection, acceleration, moment).
+The rotor-speed equation anchors the mean and the low frequencies; the tower
+channel, seen through the tower dynamics, supplies the fast part of the thrust and so
+of U. With an accelerometer alone the rotor side provides the mean that the tower
+cannot.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from towerwind.estimate import _kernels as kn
+from towerwind.estimate.inverse_aero import AeroSurface
+from towerwind.estimate.rotor import aero_block, generator_torque_lss
+from towerwind.estimate.tower import TowerModel, default_measurement_noise
+from towerwind.exceptions import ConfigurationError, InputDataError, NotOperatingError
+
+__all__ = ["FUSED_DEFAULTS", "FusedEstimator"]
+
+#: Documented defaults (tuned on NREL 5MW s1403, see docs/estimate.md).
+FUSED_DEFAULTS: dict[str, float] = {
+    "wind_noise": 0.3,  # m/s/sqrt(s): random-walk intensity of U
+    "bias_noise": 0.002,  # scaled thrust units/sqrt(s): random walk of the thrust bias b
+    "rotor_speed_noise": 0.002,  # rad/s: rotor speed measurement sigma
+    "rotor_process_noise": 1e-3,  # rad/s/sqrt(s): unmodelled rotor torque
+    "process_noise_scale": 1.0,  # factor on the tower model's Q
+}
+
+
+class FusedEstimator:
+    """EKF on [rotor speed, tower states, wind, thrust bias] (rotor + tower fusion).
+
+    Parameters
+    ----------
+    model : TowerModel, StateSpaceModel or path
+        Identified tower model (input ``RtAeroFxh``).
+    turbine : Turbine or str
+        Drivetrain and rotor of the turbine.
+    surface : AeroSurface, optional
+        BEM C_T/C_Q surface (default: computed for the turbine).
+    thrust_scale, torque_scale : float (-)
+        Calibration factors on C_T and C_Q (:meth:`calibrate`).
+    wind_noise, bias_noise, rotor_speed_noise, rotor_process_noise, process_noise_scale
+        Filter tuning; defaults :data:`FUSED_DEFAULTS`.
+    measurement_noise : float or sequence (SI), optional
+        Tower sensor noise (default per channel).
+    air_density : float (kg/m^3), optional
+    """
+
+    def __init__(self, model: Any = None, turbine: Any = None, *,
+                 surface: AeroSurface | None = None, thrust_scale: float = 1.0,
+                 torque_scale: float = 1.0, wind_noise: float | None = None,
+                 bias_noise: float | None = None, rotor_speed_noise: float | None = None,
+                 rotor_process_noise: float | None = None,
+                 process_noise_scale: float | None = None, measurement_noise: Any = None,
+                 air_density: float | None = None, **kwargs: Any) -> None:
+        if kwargs:
+            raise TypeError(f"FusedEstimator() got unrecognized keyword argument(s): "
+                            f"{', '.join(sorted(kwargs))}")
+        self.model = model
+        self.turbine = turbine
+        self.surface = surface
+        self.thrust_scale = thrust_scale
+        self.torque_scale = torque_scale
+        self.wind_noise = wind_noise
+        self.bias_noise = bias_noise
+        self.rotor_speed_noise = rotor_speed_noise
+        self.rotor_process_noise = rotor_process_noise
+        self.process_noise_scale = process_noise_scale
+        self.measurement_noise = measurement_noise
+        self.air_density = air_density
+
+    @classmethod
+    def from_model(cls, path_or_model: Any, turbine: Any, **kwargs: Any) -> FusedEstimator:
+        """Create and :meth:`fit` from a tower model file/object and a turbine."""
+        return cls(TowerModel.load(path_or_model), turbine, **kwargs).fit()
+
+    def _p(self, name: str) -> float:
+        v = getattr(self, name)
+        return FUSED_DEFAULTS[name] if v is None else float(v)
+
+    def calibrate(self, ds: xr.Dataset, *, wind_channel: str = "RtVAvgxh",
+                  t_min: float = 60.0) -> FusedEstimator:
+        """Fit thrust and torque scale factors of the BEM surface on a training record.
+
+        Least squares of ``RtAeroFxh`` and ``RtAeroMxh`` against the BEM loads at the
+        record's reference wind (simulation or lidar), rotor speed and pitch. Sets
+        ``thrust_scale`` and ``torque_scale`` and refits; returns self.
+        """
+        from towerwind.estimate.inverse_aero import calibrate_thrust_scale
+        from towerwind.io import channel_si, require_channels
+        from towerwind.turbine import Turbine, load_turbine
+
+        t = self.turbine if isinstance(self.turbine, Turbine) else load_turbine(self.turbine)
+        surf = self.surface or AeroSurface.from_turbine(t)
+        self.surface = surf
+        self.thrust_scale = calibrate_thrust_scale(surf, ds, wind_channel=wind_channel,
+                                                   t_min=t_min, air_density=self.air_density)
+        require_channels(ds, ["RtAeroMxh"])
+        m = ds["time"].values >= t_min
+        U = channel_si(ds, wind_channel)[m]
+        om = channel_si(ds, "RotSpeed")[m]
+        b = np.degrees(channel_si(ds, "BldPitch1")[m])
+        Q = channel_si(ds, "RtAeroMxh")[m]
+        Qb = surf.torque(U, om, b, air_density=self.air_density)
+        ok = np.isfinite(Qb) & np.isfinite(Q) & (om > 1e-3)
+        self.torque_scale = float(np.dot(Qb[ok], Q[ok]) / np.dot(Qb[ok], Qb[ok]))
+        return self.fit()
+
+    def fit(self, ds: xr.Dataset | None = None) -> FusedEstimator:
+        """Build the filter; with ``ds`` check the sample rate. Returns self."""
+        from towerwind.turbine import Turbine, load_turbine
+
+        if self.model is None or self.turbine is None:
+            raise ConfigurationError("FusedEstimator needs a tower model and a turbine")
+        m = TowerModel.load(self.model)
+        t = self.turbine if isinstance(self.turbine, Turbine) else load_turbine(self.turbine)
+        m.check_compatible(turbine=t.name, source=f"turbine {t.name!r}")
+        self.model_ = m
+        self.turbine_ = t
+        self.surface_ = self.surface or AeroSurface.from_turbine(t)
+        ab = aero_block(self.surface_, t, air_density=self.air_density,
+                        thrust_scale=self.thrust_scale, torque_scale=self.torque_scale)
+        n, p = m.n_states, m.n_outputs
+        sig = self.measurement_noise
+        if sig is None:
+            sig = [default_measurement_noise(ch) for ch in m.output_names]
+        sig = np.atleast_1d(np.asarray(sig, float))
+        if sig.size == 1 and p > 1:
+            sig = np.full(p, sig[0])
+        if sig.size != p or np.any(sig <= 0):
+            raise ConfigurationError(f"measurement_noise must be {p} positive value(s)")
+        Ry = np.diag((sig / m.output_scale) ** 2)
+        Qx = self._p("process_noise_scale") * m.default_process_cov()
+        dt = m.dt
+        c = np.concatenate([[dt, n, p, self._p("rotor_process_noise") ** 2 * dt,
+                             self._p("wind_noise") ** 2 * dt, self._p("bias_noise") ** 2 * dt,
+                             self._p("rotor_speed_noise") ** 2, m.input_offset, m.input_scale],
+                            m.A.ravel(), m.B[:, 0], m.C.ravel(), m.D[:, 0], Qx.ravel(),
+                            Ry.ravel(), ab])
+        nconst, nwork = kn.fused_sizes(n, p, ab.size)
+        assert c.size == nconst
+        self._const = c
+        self._nwork = nwork
+        self._ab = ab
+        self._ybuf = np.zeros(p)
+        if ds is not None:
+            self._check(ds)
+        self.reset()
+        return self
+
+    def _check(self, ds: xr.Dataset) -> None:
+        from towerwind.io import require_channels
+
+        require_channels(ds, [*self.model_.output_names, "RotSpeed", "BldPitch1", "GenTq"])
+        dt = float(np.median(np.diff(ds["time"].values)))
+        self.model_.check_compatible(dt=dt, turbine=ds.attrs.get("turbine"),
+                                     source=str(ds.attrs.get("source", "record")))
+
+    def reset(self, rotor_speed: float | None = None, wind: float | None = None,
+              pitch: float = 0.0) -> None:
+        """Restart at rotor speed (rad/s), wind (m/s) and pitch (rad), tower in equilibrium."""
+        t = self.turbine_
+        m = self.model_
+        om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
+            else float(rotor_speed)
+        U = t.controller.rated_wind_speed if wind is None else float(wind)
+        n = m.n_states
+        N = n + 3
+        F, _, _, _, _, _ = kn._aero(self._ab, U, om, pitch)
+        Fs = (F - m.input_offset) / m.input_scale
+        w = np.zeros(self._nwork)
+        w[0] = om
+        w[1:1 + n] = np.linalg.solve(np.eye(n) - m.A, m.B[:, 0] * Fs)
+        w[n + 1] = U
+        P = np.zeros((N, N))
+        P[0, 0] = 1e-4
+        P[1:1 + n, 1:1 + n] = np.eye(n) * 1e-2
+        P[n + 1, n + 1] = 4.0
+        P[n + 2, n + 2] = 0.01
+        w[N:N + N * N] = P.ravel()
+        self._work = w
+
+    def step(self, measurement: Any, rotor_speed_rpm: float, pitch_deg: float,
+             generator_torque: float) -> float:
+        """One sample -> wind (m/s).
+
+        Parameters
+        ----------
+        measurement : float or sequence (SI)
+            Tower output(s); NaN = dropout.
+        rotor_speed_rpm : float (rpm)
+        pitch_deg : float (deg)
+        generator_torque : float (N m)
+            Generator torque on the high-speed shaft.
+
+        Raises
+        ------
+        NotOperatingError
+            Rotor speed <= 0 (parked or idling).
+        """
+        if not rotor_speed_rpm > 0:
+            raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
+                                    "needs an operating rotor (> 0 rpm)")
+        m = self.model_
+        yb = self._ybuf
+        yb[:] = (np.atleast_1d(np.asarray(measurement, float)) - m.output_offset) / m.output_scale
+        return kn.fused_step(self._const, self._work, rotor_speed_rpm * math.pi / 30, yb,
+                             math.radians(pitch_deg), float(generator_torque))
+
+    def run(self, ds: xr.Dataset, *, measurements: np.ndarray | None = None,
+            rotor_speed: np.ndarray | None = None, prefix: str = "_fused") -> xr.Dataset:
+        """Whole record; returns ``RtVAvgxh{prefix}_est`` (m/s), ``RtAeroFxh{prefix}_est`` (N)."""
+        from towerwind.io import channel_si
+
+        if not hasattr(self, "_const"):
+            self.fit()
+        self._check(ds)
+        m = self.model_
+        if measurements is None:
+            Y = np.column_stack([channel_si(ds, ch) for ch in m.output_names])
+        else:
+            Y = np.asarray(measurements, float).reshape(ds.sizes["time"], -1)
+        Ys = np.ascontiguousarray((Y - m.output_offset) / m.output_scale)
+        om = channel_si(ds, "RotSpeed") if rotor_speed is None else np.asarray(rotor_speed, float)
+        if not np.any(om > 1e-3):
+            raise NotOperatingError(f"{ds.attrs.get('source', 'record')}: RotSpeed <= 0 "
+                                    "throughout: the turbine is not operating")
+        pit = channel_si(ds, "BldPitch1")
+        qg = generator_torque_lss(ds)
+        if om.size != Ys.shape[0]:
+            raise InputDataError("measurement and record lengths differ")
+        # start from the turbine's rated wind, never from a truth channel
+        self.reset(rotor_speed=float(om[0]) if om[0] > 0 else None, pitch=float(pit[0]))
+        T = om.size
+        U = np.empty(T)
+        F = np.empty(T)
+        fl = np.zeros(T, dtype=np.int64)
+        kn.fused_run(self._const, self._work, np.ascontiguousarray(om), Ys,
+                     np.ascontiguousarray(pit), np.ascontiguousarray(qg), U, F, fl)
+        notop = ~(om > 1e-3)
+        U[notop] = np.nan
+        out = xr.Dataset(coords={"time": ds["time"].values})
+        out[f"RtVAvgxh{prefix}_est"] = ("time", U, {"units": "m/s",
+                                                    "long_name": "fused rotor+tower wind"})
+        out[f"RtAeroFxh{prefix}_est"] = ("time", F, {"units": "N",
+                                                     "long_name": "fused thrust"})
+        out[f"dropout{prefix}"] = ("time", fl.astype(bool))
+        out["not_operating"] = ("time", notop)
+        return out

@@ -1,0 +1,174 @@
+"""Run several estimators and the baselines over one record and score them.
+
+Used by ``towerwind estimate`` and ``benchmarks/estimate_openfast.py``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from towerwind.estimate.fused import FusedEstimator
+from towerwind.estimate.inverse_aero import AeroSurface, TableInverse
+from towerwind.estimate.metrics import thrust_mean_abs_error_percent, wind_metrics
+from towerwind.estimate.rotor import RotorEKF
+from towerwind.estimate.thrust import ThrustEstimator
+from towerwind.estimate.tower import TowerModel
+from towerwind.estimate.tuning import add_sensor_noise
+from towerwind.exceptions import ConfigurationError, InputDataError
+
+__all__ = ["METHODS", "Calibration", "calibrate", "estimate_record", "score"]
+
+METHODS = ("rls", "augmented", "rotor-ekf", "fused")
+
+
+class Calibration(dict):
+    """``{"thrust_scale": k_T, "torque_scale": k_Q}`` fitted on a training record."""
+
+
+def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVAvgxh",
+              t_min: float = 60.0, turbine: Any = None) -> Calibration:
+    """Thrust and torque scale factors of the BEM surface on a training record."""
+    fe = FusedEstimator(None, turbine, surface=surface)
+    fe.model = TowerModel(A=[[0.5]], B=[[1.0]], C=[[1.0]], D=[[0.0]], dt=1.0,
+                          output_names=("TTDspFA",))
+    fe.calibrate(ds, wind_channel=wind_channel, t_min=t_min)
+    return Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale)
+
+
+def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
+          wind_truth: str = "RtVAvgxh") -> dict[str, dict[str, float]]:
+    """Metrics per estimate in ``out`` (``RtVAvgxh*_est`` / ``RtAeroFxh*_est``)."""
+    from towerwind.io import channel_si
+
+    t = ds["time"].values
+    keep = t >= t_min
+    dt = float(np.median(np.diff(t)))
+    res: dict[str, dict[str, float]] = {}
+    Ut = channel_si(ds, wind_truth) if wind_truth in ds else None
+    Ft = channel_si(ds, "RtAeroFxh") if "RtAeroFxh" in ds else None
+    for name in out.data_vars:
+        name = str(name)
+        if not name.endswith("_est"):
+            continue
+        if name.startswith("RtVAvgxh"):
+            key = name[len("RtVAvgxh"):-4].lstrip("_") or "estimate"
+            if Ut is not None:
+                res.setdefault(key, {}).update(wind_metrics(out[name].values[keep], Ut[keep], dt))
+        elif name.startswith("RtAeroFxh"):
+            key = name[len("RtAeroFxh"):-4].lstrip("_") or "estimate"
+            if Ft is not None:
+                res.setdefault(key, {})["thrust_mean_abs_error_percent"] = \
+                    thrust_mean_abs_error_percent(out[name].values[keep], Ft[keep])
+    if Ut is not None and "Wind1VelX" in ds:
+        res["hub_anemometer"] = wind_metrics(channel_si(ds, "Wind1VelX")[keep], Ut[keep], dt)
+    for k, v in out.attrs.items():
+        if k.startswith("samples_per_second_"):
+            m = k[len("samples_per_second_"):]
+            res.setdefault(m, {})["samples_per_second"] = float(v)
+    return res
+
+
+def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
+                    methods: tuple[str, ...] = ("fused",), surface: AeroSurface | None = None,
+                    calibration: dict | None = None, noise: dict[str, float] | None = None,
+                    seed: int = 0, rls_kwargs: dict | None = None,
+                    augmented_kwargs: dict | None = None, fused_kwargs: dict | None = None,
+                    rotor_speed_noise_rpm: float = 0.0) -> xr.Dataset:
+    """Run the named methods on a record (with seeded sensor noise) -> estimates dataset.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Record (OpenFAST channel names).
+    turbine : Turbine or str
+    model : TowerModel, StateSpaceModel or path, optional
+        Needed by ``rls``, ``augmented`` and ``fused``.
+    methods : tuple of str
+        Any of :data:`METHODS`.
+    surface : AeroSurface, optional
+        Default: BEM surface of the turbine.
+    calibration : dict, optional
+        ``thrust_scale``/``torque_scale`` (see :func:`calibrate`); default 1 (none).
+    noise : dict, optional
+        Sensor noise sigma per tower channel (SI) added before estimation.
+    seed : int
+        Seed of the sensor noise.
+    rotor_speed_noise_rpm : float (rpm)
+        Optional rotor-speed sensor noise.
+
+    Returns
+    -------
+    xarray.Dataset
+        Inputs used plus ``RtAeroFxh_<method>_est`` (N) and ``RtVAvgxh_<method>_est`` (m/s);
+        attrs ``samples_per_second_<method>``.
+    """
+    from towerwind.io import channel_si
+    from towerwind.turbine import Turbine, load_turbine
+
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise ConfigurationError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
+    t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
+    surf = surface or AeroSurface.from_turbine(t)
+    cal = calibration or {}
+    kT = float(cal.get("thrust_scale", 1.0))
+    kQ = float(cal.get("torque_scale", 1.0))
+    inv = TableInverse(surf, thrust_scale=kT)
+    tm = None
+    Y = None
+    if any(m in methods for m in ("rls", "augmented", "fused")):
+        if model is None:
+            raise ConfigurationError(f"methods {methods} need a tower model (--model)")
+        tm = TowerModel.load(model)
+        tm.check_compatible(turbine=t.name, source=f"turbine {t.name!r}")
+        Y = add_sensor_noise(ds, list(tm.output_names), seed=seed, noise=noise)
+    om = channel_si(ds, "RotSpeed")
+    if rotor_speed_noise_rpm > 0:
+        rng = np.random.default_rng(seed + 1)
+        om = om + rng.normal(0, rotor_speed_noise_rpm * np.pi / 30, om.size)
+    out = xr.Dataset(coords={"time": ds["time"].values})
+    out["time"].attrs["units"] = "s"
+    if Y is not None:
+        for i, ch in enumerate(tm.output_names):
+            out[f"{ch}_measured"] = ("time", Y[:, i], {"units": {"TTDspFA": "m",
+                                                                 "YawBrTAxp": "m/s^2",
+                                                                 "TwrBsMyt": "N m"}.get(ch, "")})
+    for ch in ("RotSpeed", "BldPitch1", "GenTq", "RtAeroFxh", "RtVAvgxh", "Wind1VelX"):
+        if ch in ds:
+            out[ch] = ds[ch]
+    for meth in methods:
+        t0 = time.perf_counter()
+        if meth in ("rls", "augmented"):
+            kw = dict(rls_kwargs or {}) if meth == "rls" else dict(augmented_kwargs or {})
+            est = ThrustEstimator(tm, method=meth, inverse=inv, turbine=t.name, **kw).fit(ds)
+            r = est.run(ds, measurements=Y, prefix=f"_{meth}")
+            F = r[f"RtAeroFxh_{meth}_est"].values
+            U, fl = inv.wind_speed_arrays(F, om, channel_si(ds, "BldPitch1"))
+            out[f"RtAeroFxh_{meth}_est"] = r[f"RtAeroFxh_{meth}_est"]
+            out[f"RtVAvgxh_{meth}_est"] = ("time", U, {"units": "m/s"})
+            out[f"dropout_{meth}"] = r[f"dropout_{meth}"]
+            out[f"not_operating_{meth}"] = ("time", fl == 1)
+        elif meth == "rotor-ekf":
+            r = RotorEKF(t, surface=surf, torque_scale=kQ).fit(ds).run(ds, rotor_speed=om,
+                                                                       prefix="_rotor-ekf")
+            out["RtVAvgxh_rotor-ekf_est"] = r["RtVAvgxh_rotor-ekf_est"]
+        else:
+            fe = FusedEstimator(tm, t, surface=surf, thrust_scale=kT, torque_scale=kQ,
+                                **(fused_kwargs or {})).fit(ds)
+            r = fe.run(ds, measurements=Y, rotor_speed=om, prefix="_fused")
+            for v in ("RtVAvgxh_fused_est", "RtAeroFxh_fused_est", "dropout_fused"):
+                out[v] = r[v]
+        el = time.perf_counter() - t0
+        out.attrs[f"samples_per_second_{meth}"] = ds.sizes["time"] / el if el > 0 else np.inf
+    if not out.data_vars:
+        raise InputDataError("nothing estimated")
+    out.attrs["turbine"] = t.name
+    out.attrs["seed"] = seed
+    out.attrs["thrust_scale"] = kT
+    out.attrs["torque_scale"] = kQ
+    out.attrs["source"] = str(ds.attrs.get("source", ""))
+    return out

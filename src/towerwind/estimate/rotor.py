@@ -1,0 +1,178 @@
+"""Rotor-based wind estimation: the ROSCO-style extended Kalman filter (WE_Mode = 2).
+
+Own implementation from the published equations (ROSCO documentation; Brandetti et
+al.): states rotor speed Omega, turbulent wind v_t and mean wind v_m, wind v = v_t + v_m,
+
+.. math::
+
+    J \\dot\\Omega = Q_a(v, \\Omega, \\beta) - N Q_g / \\eta, \\qquad
+    \\dot v_t = -\\frac{\\pi v_m}{2 L} v_t + w_t, \\qquad \\dot v_m = w_m,
+
+with Q_a = 1/2 rho pi R^3 C_Q(lambda, beta) v^2 from the BEM surface, the rotor speed as
+the only measurement, and ROSCO's published constants L = 6 R, TI = 0.18,
+R_m = 0.02 (rad/s)^2, Q_11 = 1e-5, Q_22 = pi v_m^3 TI^2 / L, Q_33 = 4/600.
+Discretised with explicit Euler at the record's sample time.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from towerwind.estimate import _kernels as kn
+from towerwind.estimate.inverse_aero import AeroSurface
+from towerwind.exceptions import ConfigurationError, InputDataError, NotOperatingError
+
+__all__ = ["ROSCO_CONSTANTS", "RotorEKF", "aero_block", "generator_torque_lss"]
+
+#: ROSCO's published wind-speed-estimator constants (WE_Mode = 2).
+ROSCO_CONSTANTS: dict[str, float] = {"L_over_R": 6.0, "TI": 0.18, "R_m": 0.02, "Q11": 1e-5,
+                                     "Q33": 4.0 / 600.0}
+
+
+def aero_block(surface: AeroSurface, turbine: Any, *, air_density: float | None = None,
+               thrust_scale: float = 1.0, torque_scale: float = 1.0) -> np.ndarray:
+    """Pack radius, density, inertia, gearbox and the C_T/C_Q tables for the kernels.
+
+    Parameters
+    ----------
+    surface : AeroSurface
+    turbine : Turbine
+        For the drivetrain inertia (J = J_rotor + N^2 J_gen), gearbox ratio, efficiency.
+    air_density : float (kg/m^3), optional
+    thrust_scale, torque_scale : float (-)
+        Calibration factors on C_T and C_Q.
+    """
+    dtr = turbine.drivetrain
+    N = dtr.gearbox_ratio
+    J = dtr.rotor_inertia + N**2 * dtr.generator_inertia
+    rho = turbine.air_density if air_density is None else float(air_density)
+    ct, cq = surface.regular_tables()
+    return np.concatenate([[surface.tip_radius, rho, J, N, dtr.gearbox_efficiency,
+                            thrust_scale, torque_scale], ct, cq])
+
+
+def generator_torque_lss(ds: xr.Dataset) -> np.ndarray:
+    """Generator torque channel ``GenTq`` (HSS) in N m (the kernels apply the gearbox)."""
+    from towerwind.io import channel_si
+
+    return channel_si(ds, "GenTq")
+
+
+class RotorEKF:
+    """ROSCO-style EKF wind-speed estimator on the rotor-speed equation.
+
+    Parameters
+    ----------
+    turbine : Turbine or str
+    surface : AeroSurface, optional
+        C_Q surface (default: the BEM surface of the turbine).
+    torque_scale : float (-)
+        Calibration factor on C_Q (1 = uncalibrated BEM).
+    air_density : float (kg/m^3), optional
+    L_over_R, TI, R_m, Q11, Q33 : float, optional
+        ROSCO constants (defaults :data:`ROSCO_CONSTANTS`).
+    initial_wind : float (m/s), optional
+        Start of v_m (default: the turbine's rated wind speed).
+    """
+
+    def __init__(self, turbine: Any = None, *, surface: AeroSurface | None = None,
+                 torque_scale: float = 1.0, air_density: float | None = None,
+                 L_over_R: float | None = None, TI: float | None = None, R_m: float | None = None,
+                 Q11: float | None = None, Q33: float | None = None,
+                 initial_wind: float | None = None, **kwargs: Any) -> None:
+        if kwargs:
+            raise TypeError(f"RotorEKF() got unrecognized keyword argument(s): "
+                            f"{', '.join(sorted(kwargs))}")
+        self.turbine = turbine
+        self.surface = surface
+        self.torque_scale = torque_scale
+        self.air_density = air_density
+        self.L_over_R = L_over_R
+        self.TI = TI
+        self.R_m = R_m
+        self.Q11 = Q11
+        self.Q33 = Q33
+        self.initial_wind = initial_wind
+
+    def _c(self, name: str) -> float:
+        v = getattr(self, name)
+        return ROSCO_CONSTANTS[name] if v is None else float(v)
+
+    def fit(self, ds: xr.Dataset | None = None, *, dt: float | None = None) -> RotorEKF:
+        """Build the filter for a sample time (from ``ds`` or ``dt``); returns self."""
+        from towerwind.turbine import Turbine, load_turbine
+
+        t = self.turbine if isinstance(self.turbine, Turbine) else load_turbine(self.turbine)
+        self.turbine_ = t
+        self.surface_ = self.surface or AeroSurface.from_turbine(t)
+        if ds is not None:
+            dt = float(np.median(np.diff(ds["time"].values)))
+        if dt is None or not dt > 0:
+            raise ConfigurationError("RotorEKF.fit needs a record or dt > 0 s")
+        self.dt_ = float(dt)
+        ab = aero_block(self.surface_, t, air_density=self.air_density,
+                        torque_scale=self.torque_scale)
+        R = self.surface_.tip_radius
+        self._const = np.concatenate([[dt, self._c("L_over_R") * R, self._c("TI"),
+                                       self._c("R_m"), self._c("Q11"), self._c("Q33")], ab])
+        self.reset()
+        return self
+
+    def reset(self, rotor_speed: float | None = None, wind: float | None = None) -> None:
+        """Restart at a rotor speed (rad/s, default rated) and mean wind (m/s)."""
+        t = self.turbine_
+        om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
+            else rotor_speed
+        v = (self.initial_wind or t.controller.rated_wind_speed) if wind is None else wind
+        w = np.zeros(13)
+        w[0] = om
+        w[2] = v
+        w[3:12] = np.diag([0.01, 1.0, 1.0]).ravel()
+        self._work = w
+
+    def step(self, rotor_speed_rpm: float, pitch_deg: float, generator_torque: float) -> float:
+        """One sample: rotor speed (rpm), pitch (deg), generator torque (N m, HSS) -> wind (m/s)."""
+        if not rotor_speed_rpm > 0:
+            raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the rotor EKF needs "
+                                    "an operating rotor (> 0 rpm)")
+        return kn.rotor_ekf_step(self._const, self._work, rotor_speed_rpm * math.pi / 30,
+                                 math.radians(pitch_deg), float(generator_torque))
+
+    def run(self, ds: xr.Dataset, *, rotor_speed: np.ndarray | None = None,
+            prefix: str = "_rotor") -> xr.Dataset:
+        """Whole record (needs ``RotSpeed``, ``BldPitch1``, ``GenTq``).
+
+        Returns
+        -------
+        xarray.Dataset
+            ``RtVAvgxh{prefix}_est`` (m/s) and ``not_operating`` (bool).
+        """
+        from towerwind.io import channel_si, require_channels
+
+        require_channels(ds, ["RotSpeed", "BldPitch1", "GenTq"])
+        if not hasattr(self, "_const"):
+            self.fit(ds)
+        om = channel_si(ds, "RotSpeed") if rotor_speed is None else np.asarray(rotor_speed, float)
+        pit = channel_si(ds, "BldPitch1")
+        qg = generator_torque_lss(ds)
+        if not np.any(om > 1e-3):
+            raise NotOperatingError(f"{ds.attrs.get('source', 'record')}: RotSpeed <= 0 "
+                                    "throughout: the turbine is not operating")
+        if om.size != pit.size:
+            raise InputDataError("rotor_speed length differs from the record")
+        U = np.empty(om.size)
+        omh = np.empty(om.size)
+        self.reset(rotor_speed=float(om[0]) if om[0] > 0 else None)
+        kn.rotor_ekf_run(self._const, self._work, np.ascontiguousarray(om),
+                         np.ascontiguousarray(pit), np.ascontiguousarray(qg), U, omh)
+        notop = ~(om > 1e-3)
+        U[notop] = np.nan
+        out = xr.Dataset(coords={"time": ds["time"].values})
+        out[f"RtVAvgxh{prefix}_est"] = ("time", U, {"units": "m/s",
+                                                    "long_name": "ROSCO-style EKF wind"})
+        out["not_operating"] = ("time", notop)
+        return out

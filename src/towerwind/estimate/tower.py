@@ -1,0 +1,381 @@
+"""The identified tower model as the estimators use it.
+
+:class:`TowerModel` is a thin, validated view of a ``towerwind.sysid.StateSpaceModel``
+(or of plain matrices): the thrust input ``RtAeroFxh`` (N) and one or more tower
+outputs (``TTDspFA`` m, ``YawBrTAxp`` m/s^2, ``TwrBsMyt`` N m) in *scaled* coordinates
+
+.. math::
+
+    u_s = (F - u_0)/u_\\sigma, \\qquad y_s = (y - y_0)/y_\\sigma,
+
+    x_{k+1} = A x_k + B u_{s,k} + w_k, \\qquad y_{s,k} = C x_k + D u_{s,k} + v_k
+
+(thesis eqs 4.1-4.2 with H = C; D is zero for a deflection output). Offsets and
+scales come from the identification; they are applied on the way in and out so
+an estimate is always in physical units.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from towerwind.exceptions import ModelError
+
+__all__ = ["MEASUREMENT_CHANNELS", "TowerModel", "default_measurement_noise"]
+
+#: Tower measurements the estimators know, with their SI units.
+MEASUREMENT_CHANNELS: dict[str, str] = {
+    "TTDspFA": "m",
+    "YawBrTAxp": "m/s^2",
+    "TwrBsMyt": "N m",
+}
+
+# Realistic sensor noise (1 sigma, SI). Deflection: GNSS/optical tower-top sensing at
+# ~1 mm; accelerometer: MEMS nacelle sensor 0.08 m/s^2 (the issue's figures);
+# base moment: strain-gauge bridge, ~0.25 % of the 5 MW mean moment.
+_DEFAULT_NOISE = {"TTDspFA": 1e-3, "YawBrTAxp": 0.08, "TwrBsMyt": 1.0e5}
+
+
+def default_measurement_noise(channel: str) -> float:
+    """Default sensor noise standard deviation (SI) of a tower channel.
+
+    Parameters
+    ----------
+    channel : str
+        ``"TTDspFA"`` (1e-3 m), ``"YawBrTAxp"`` (0.08 m/s^2) or ``"TwrBsMyt"`` (1e5 N m).
+
+    Returns
+    -------
+    float
+        Standard deviation in the channel's SI unit.
+    """
+    if channel not in _DEFAULT_NOISE:
+        raise ModelError(f"no default measurement noise for channel {channel!r}; "
+                         f"known: {sorted(_DEFAULT_NOISE)} (pass measurement_noise=)")
+    return _DEFAULT_NOISE[channel]
+
+
+def _mat(v: Any, name: str, shape: tuple[int, ...], where: str) -> np.ndarray:
+    try:
+        a = np.array(v, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"{where}: {name} must be numeric") from exc
+    if a.size == int(np.prod(shape)) and a.shape != shape:
+        a = a.reshape(shape)
+    if a.shape != shape:
+        raise ModelError(f"{where}: {name} has shape {a.shape}, expected {shape}")
+    if not np.all(np.isfinite(a)):
+        raise ModelError(f"{where}: {name} has non-finite entries")
+    return a
+
+
+def _vec(v: Any, n: int, default: float) -> np.ndarray:
+    if v is None:
+        return np.full(n, default)
+    a = np.atleast_1d(np.asarray(v, dtype=np.float64)).ravel()
+    if a.size == 1 and n > 1:
+        a = np.full(n, a[0])
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class TowerModel:
+    """Identified tower model in scaled coordinates (thrust in, tower outputs out).
+
+    Parameters
+    ----------
+    A : ndarray of shape (n, n)
+    B : ndarray of shape (n, 1)
+    C : ndarray of shape (p, n)
+    D : ndarray of shape (p, 1)
+        Matrices acting on the scaled signals.
+    dt : float (s)
+        Sample time.
+    output_names : tuple of str
+        Tower channels, e.g. ``("TTDspFA",)``.
+    input_scale, input_offset : float (N)
+        u_sigma and u_0 of the thrust.
+    output_scale, output_offset : ndarray of shape (p,) (SI)
+        y_sigma and y_0 of each output.
+    process_cov : ndarray of shape (n, n), optional
+        Q (scaled); default K Re K^T when a Kalman gain is known (thesis §4.1.1.2).
+    innovation_cov : ndarray of shape (p, p), optional
+        Re of the identification (scaled).
+    K : ndarray of shape (n, p), optional
+        Innovation-form Kalman gain.
+    turbine : str, optional
+        Turbine the model was identified on.
+    input_name : str
+        ``"RtAeroFxh"``.
+    meta : dict
+        Provenance.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float
+    output_names: tuple[str, ...]
+    input_scale: float = 1.0
+    input_offset: float = 0.0
+    output_scale: np.ndarray = field(default_factory=lambda: np.ones(1))
+    output_offset: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    process_cov: np.ndarray | None = None
+    innovation_cov: np.ndarray | None = None
+    K: np.ndarray | None = None
+    turbine: str | None = None
+    input_name: str = "RtAeroFxh"
+    meta: dict = field(default_factory=dict)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        where = self.source or "tower model"
+        A = np.array(self.A, dtype=np.float64)
+        if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] < 1:
+            raise ModelError(f"{where}: A must be square, got shape {A.shape}")
+        n = A.shape[0]
+        names = tuple(str(s) for s in (self.output_names if not isinstance(self.output_names, str)
+                                       else (self.output_names,)))
+        p = len(names)
+        object.__setattr__(self, "output_names", names)
+        object.__setattr__(self, "A", _mat(A, "A", (n, n), where))
+        object.__setattr__(self, "B", _mat(self.B, "B", (n, 1), where))
+        object.__setattr__(self, "C", _mat(self.C, "C", (p, n), where))
+        object.__setattr__(self, "D", _mat(np.zeros((p, 1)) if self.D is None else self.D,
+                                           "D", (p, 1), where))
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ModelError(f"{where}: dt must be > 0 s, got {self.dt!r}")
+        object.__setattr__(self, "dt", float(self.dt))
+        if not (np.isfinite(self.input_scale) and self.input_scale > 0):
+            raise ModelError(f"{where}: input_scale must be > 0 N, got {self.input_scale!r}")
+        object.__setattr__(self, "input_scale", float(self.input_scale))
+        object.__setattr__(self, "input_offset", float(self.input_offset))
+        ys = _vec(self.output_scale, p, 1.0)
+        y0 = _vec(self.output_offset, p, 0.0)
+        if ys.size != p or y0.size != p or np.any(ys <= 0):
+            raise ModelError(f"{where}: output_scale/offset must be {p} values (scale > 0), "
+                             f"got {ys.tolist()} / {y0.tolist()}")
+        object.__setattr__(self, "output_scale", ys)
+        object.__setattr__(self, "output_offset", y0)
+        if self.K is not None:
+            object.__setattr__(self, "K", _mat(self.K, "K", (n, p), where))
+        if self.innovation_cov is not None:
+            object.__setattr__(self, "innovation_cov",
+                               _mat(self.innovation_cov, "innovation_cov", (p, p), where))
+        if self.process_cov is not None:
+            object.__setattr__(self, "process_cov",
+                               _mat(self.process_cov, "process_cov", (n, n), where))
+        rho = float(np.max(np.abs(np.linalg.eigvals(self.A))))
+        if rho >= 1.0:
+            raise ModelError(f"{where}: the tower model is unstable (spectral radius of A "
+                             f"{rho:.6f} >= 1)")
+        object.__setattr__(self, "meta", dict(self.meta))
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_states(self) -> int:
+        """Model order n."""
+        return self.A.shape[0]
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of tower outputs p."""
+        return self.C.shape[0]
+
+    # ----------------------------------------------------------- conversions
+    def scale_input(self, thrust: np.ndarray) -> np.ndarray:
+        """Thrust (N) to the model's scaled input."""
+        return (np.asarray(thrust, dtype=np.float64) - self.input_offset) / self.input_scale
+
+    def unscale_input(self, us: np.ndarray) -> np.ndarray:
+        """Scaled input back to thrust (N)."""
+        return np.asarray(us, dtype=np.float64) * self.input_scale + self.input_offset
+
+    def scale_output(self, y: np.ndarray) -> np.ndarray:
+        """Tower outputs (SI), shape (T, p) or (p,), to scaled outputs."""
+        return (np.asarray(y, dtype=np.float64) - self.output_offset) / self.output_scale
+
+    def static_gain(self) -> np.ndarray:
+        """DC gain from scaled thrust to each scaled output, shape (p,)."""
+        n = self.n_states
+        G = self.C @ np.linalg.solve(np.eye(n) - self.A, self.B) + self.D
+        return G[:, 0]
+
+    def peak_gain(self) -> np.ndarray:
+        """Largest gain magnitude over frequency (0 .. Nyquist) per output, shape (p,)."""
+        w = np.linspace(0.0, np.pi, 2048)
+        n = self.n_states
+        g = np.zeros((self.n_outputs, w.size))
+        for i, wi in enumerate(w):
+            z = np.exp(1j * wi)
+            g[:, i] = np.abs((self.C @ np.linalg.solve(z * np.eye(n) - self.A, self.B)
+                              + self.D)[:, 0])
+        return g.max(axis=1)
+
+    def mean_observable(self) -> np.ndarray:
+        """Per output: is the mean thrust observable (static gain not negligible)?
+
+        An accelerometer has no static response to a constant thrust, so the DC gain
+        is ~0 against the resonance peak: the mean thrust cannot be estimated from it.
+        """
+        return np.abs(self.static_gain()) > 1e-3 * self.peak_gain()
+
+    def default_process_cov(self) -> np.ndarray:
+        """Q (scaled): the model's ``process_cov``, else K Re K^T, else a small B B^T."""
+        if self.process_cov is not None:
+            return self.process_cov
+        if self.K is not None and self.innovation_cov is not None:
+            return self.K @ self.innovation_cov @ self.K.T
+        return 1e-4 * (self.B @ self.B.T) + 1e-12 * np.eye(self.n_states)
+
+    def check_compatible(self, *, dt: float | None = None, turbine: str | None = None,
+                         source: str = "record") -> None:
+        """Refuse a record of another sample rate or turbine (ModelError naming both)."""
+        where = self.source or "tower model"
+        if dt is not None and abs(dt - self.dt) > 1e-6 * self.dt:
+            raise ModelError(f"{where} was identified at dt={self.dt:g} s but {source} has "
+                             f"dt={dt:g} s; identify a model at the record's sample rate")
+        if turbine is not None and self.turbine is not None:
+            a, b = _norm(self.turbine), _norm(turbine)
+            if a and b and a != b:
+                raise ModelError(f"{where} belongs to turbine {self.turbine!r}, not "
+                                 f"{turbine!r} ({source})")
+
+    # -------------------------------------------------------------- builders
+    @classmethod
+    def from_statespace(cls, model: Any, *, source: str = "") -> TowerModel:
+        """Build from a ``towerwind.sysid.StateSpaceModel`` (or any object with A..D, dt).
+
+        Scaled matrices are used as stored together with the model's input/output
+        scales and offsets (attributes ``input_scale``, ``input_offset``/``input_mean``,
+        ``output_scale``, ``output_offset``/``output_mean``, or the same keys in
+        ``meta``).
+        """
+        if isinstance(model, TowerModel):
+            return model
+        meta = dict(getattr(model, "meta", {}) or {})
+
+        def get(*names, default=None):
+            for nm in names:
+                v = getattr(model, nm, None)
+                if v is not None:
+                    return v
+                if nm in meta and meta[nm] is not None:
+                    return meta[nm]
+            return default
+
+        inputs = get("input_names", default=["RtAeroFxh"])
+        inputs = [inputs] if isinstance(inputs, str) else list(inputs)
+        if len(inputs) != 1:
+            raise ModelError(f"{source or 'tower model'}: the estimators need a single thrust "
+                             f"input, the model has inputs {inputs}")
+        if inputs[0] != "RtAeroFxh":
+            warnings.warn(f"tower model input is {inputs[0]!r}, treated as the rotor thrust",
+                          stacklevel=2)
+        outputs = get("output_names", default=["TTDspFA"])
+        outputs = [outputs] if isinstance(outputs, str) else list(outputs)
+        in_scale = np.atleast_1d(np.asarray(get("input_scale", default=1.0), float))
+        in_off = np.atleast_1d(np.asarray(get("input_offset", "input_mean", "u_offset",
+                                              default=0.0), float))
+        out_scale = get("output_scale", default=None)
+        out_off = get("output_offset", "output_mean", "y_offset", default=None)
+        units = get("input_units", default=None)
+        u_units = units[0] if isinstance(units, list | tuple) and units else units
+        if u_units in ("kN",):
+            # a model identified with thrust in kN: fold the unit into the scale
+            in_scale = in_scale * 1e3
+            in_off = in_off * 1e3
+        turbine = get("turbine", "turbine_name", default=None)
+        if turbine is None and isinstance(meta.get("provenance"), dict):
+            turbine = meta["provenance"].get("turbine")
+        return cls(A=np.asarray(model.A), B=np.asarray(model.B), C=np.asarray(model.C),
+                   D=None if getattr(model, "D", None) is None else np.asarray(model.D),
+                   dt=float(model.dt), output_names=tuple(outputs),
+                   input_scale=float(in_scale[0]), input_offset=float(in_off[0]),
+                   output_scale=out_scale, output_offset=out_off,
+                   process_cov=get("process_cov"), innovation_cov=get("innovation_cov"),
+                   K=get("K"), turbine=turbine, meta=meta, source=source)
+
+    @classmethod
+    def load(cls, path_or_model: Any) -> TowerModel:
+        """Open a model: a TowerModel, a StateSpaceModel, or a JSON file written by sysid.
+
+        JSON only (never pickle): opening a model file cannot execute code.
+        """
+        if isinstance(path_or_model, TowerModel):
+            return path_or_model
+        if isinstance(path_or_model, str | Path):
+            path = Path(path_or_model)
+            if not path.is_file():
+                raise ModelError(f"tower model file {str(path)!r} not found")
+            try:
+                from towerwind.sysid import StateSpaceModel  # type: ignore[attr-defined]
+            except ImportError:
+                StateSpaceModel = None
+            if StateSpaceModel is not None:
+                try:
+                    m = StateSpaceModel.from_json(path)
+                except Exception as exc:  # fall back to the plain JSON reader
+                    m = None
+                    err = exc
+                if m is not None:
+                    return cls.from_statespace(m, source=str(path))
+            try:
+                data = json.loads(path.read_text())
+            except (OSError, ValueError) as exc:
+                raise ModelError(f"{path}: not a JSON tower model ({exc})") from exc
+            try:
+                return cls.from_dict(data, source=str(path))
+            except KeyError as exc:
+                msg = f"{path}: tower model lacks field {exc}"
+                if StateSpaceModel is not None:
+                    msg += f" (sysid reader: {err})"
+                raise ModelError(msg) from None
+        return cls.from_statespace(path_or_model)
+
+    @classmethod
+    def from_dict(cls, d: dict, *, source: str = "") -> TowerModel:
+        """Build from the plain JSON layout (keys as the constructor's arguments)."""
+
+        class _O:
+            pass
+
+        o = _O()
+        meta = dict(d.get("meta", {}))
+        for k, v in d.items():
+            setattr(o, k, v)
+        o.meta = meta
+        for k in ("A", "B", "C", "dt"):
+            if k not in d:
+                raise KeyError(k)
+        return cls.from_statespace(o, source=source)
+
+    def to_dict(self) -> dict:
+        """Plain JSON-able description (the layout :meth:`from_dict` reads)."""
+        def lst(a):
+            return None if a is None else np.asarray(a).tolist()
+
+        return {"A": lst(self.A), "B": lst(self.B), "C": lst(self.C), "D": lst(self.D),
+                "dt": self.dt, "input_names": [self.input_name],
+                "output_names": list(self.output_names), "input_scale": self.input_scale,
+                "input_offset": self.input_offset, "output_scale": lst(self.output_scale),
+                "output_offset": lst(self.output_offset), "process_cov": lst(self.process_cov),
+                "innovation_cov": lst(self.innovation_cov), "K": lst(self.K),
+                "turbine": self.turbine, "meta": self.meta}
+
+    def to_json(self, path: str | Path) -> Path:
+        """Write :meth:`to_dict` as JSON."""
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=1))
+        return path
+
+
+def _norm(name: str) -> str:
+    return "".join(ch for ch in str(name).lower() if ch.isalnum())

@@ -1,0 +1,226 @@
+"""Estimator contract, bad input, dropouts, model refusal, not-operating handling."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from towerwind.estimate import (
+    AeroSurface,
+    TableInverse,
+    ThrustEstimator,
+    TowerModel,
+    UnobservableMeanWarning,
+)
+from towerwind.estimate.metrics import (
+    band_coherence,
+    bias,
+    correlation,
+    lag_seconds,
+    rmse,
+    thrust_mean_abs_error_percent,
+)
+from towerwind.exceptions import ConfigurationError, ModelError, NotOperatingError
+
+
+def _model(D=0.0, accel=False, dt=0.01, turbine=None):
+    import scipy.linalg
+
+    w, z = 2 * np.pi * 0.4, 0.05
+    Ac = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
+    Bc = np.array([[0.0], [w * w]])
+    M = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((1, 3))]]) * dt)
+    A, B = M[:2, :2], M[:2, 2:]
+    if accel:
+        # acceleration = -w^2 q - 2 z w qdot + w^2 u  (no static response)
+        C = np.array([[-w * w, -2 * z * w]])
+        D = w * w
+        names = ("YawBrTAxp",)
+    else:
+        C = np.array([[1.0, 0.0]])
+        names = ("TTDspFA",)
+    return TowerModel(A=A, B=B, C=C, D=[[D]], dt=dt, output_names=names, input_scale=1e5,
+                      input_offset=4e5, output_scale=[1.0], output_offset=[0.1],
+                      process_cov=1e-8 * np.eye(2), turbine=turbine)
+
+
+def _record(y, dt=0.01, name="TTDspFA", units="m"):
+    return xr.Dataset({name: ("time", np.asarray(y, float), {"units": units})},
+                      coords={"time": np.arange(len(y)) * dt})
+
+
+def test_offsets_and_scales_are_honoured():
+    m = _model()
+    # y = 0.1 m + 1.0 * (F - 4e5)/1e5  ->  y = 0.3 m  <=>  F = 4.2e5 N
+    est = ThrustEstimator(m, forgetting_factor=0.98).fit()
+    for _ in range(3000):
+        e = est.step(0.3)
+    assert e.thrust == pytest.approx(4.2e5, rel=1e-4)
+
+
+def test_unknown_keywords_raise_type_error():
+    with pytest.raises(TypeError, match="gama"):
+        ThrustEstimator(_model(), gama=0.9)
+    from towerwind.estimate.fused import FusedEstimator
+    from towerwind.estimate.rotor import RotorEKF
+
+    with pytest.raises(TypeError):
+        RotorEKF("nrel-5mw", foo=1)
+    with pytest.raises(TypeError):
+        FusedEstimator(_model(), "nrel-5mw", bar=2)
+
+
+def test_init_only_stores_arguments_and_fit_returns_self():
+    est = ThrustEstimator(_model(), method="bogus")
+    assert est.method == "bogus"
+    with pytest.raises(ConfigurationError, match="bogus"):
+        est.fit()
+    est2 = ThrustEstimator(_model())
+    assert est2.fit() is est2
+    assert hasattr(est2, "model_")
+
+
+@pytest.mark.parametrize("gam", [0.0, 1.5, -0.1])
+def test_bad_forgetting_factor(gam):
+    with pytest.raises(ConfigurationError, match="forgetting_factor"):
+        ThrustEstimator(_model(), forgetting_factor=gam).fit()
+
+
+@pytest.mark.parametrize("method", ["rls", "augmented"])
+def test_dropouts_are_bridged_and_flagged(method):
+    m = _model()
+    y = np.full(4000, 0.3)
+    y[2000:2050] = np.nan
+    est = ThrustEstimator(m, method=method, forgetting_factor=0.98).fit()
+    out = est.run(_record(y))
+    F = out["RtAeroFxh_est"].values
+    drop = out["dropout"].values
+    assert drop[2000:2050].all() and drop.sum() == 50
+    assert np.all(np.isfinite(F))
+    assert F[1999] == pytest.approx(4.2e5, rel=1e-3)
+    assert F[-1] == pytest.approx(4.2e5, rel=1e-3)
+    assert est.n_dropouts_ == 50
+    assert est.step(np.nan).flag == 4
+
+
+def test_model_for_another_sample_rate_is_refused():
+    est = ThrustEstimator(_model(dt=0.01)).fit()
+    with pytest.raises(ModelError, match=r"dt=0.01 s.*dt=0.005 s"):
+        est.run(_record(np.zeros(100), dt=0.005))
+
+
+def test_model_for_another_turbine_is_refused():
+    m = _model(turbine="nrel-5mw")
+    with pytest.raises(ModelError, match="nrel-5mw.*windpact"):
+        ThrustEstimator(m, turbine="windpact-1.5mw").fit()
+    ds = _record(np.zeros(100))
+    ds.attrs["turbine"] = "WindPACT 1.5MW"
+    with pytest.raises(ModelError, match="turbine"):
+        ThrustEstimator(m).fit().run(ds)
+
+
+def test_acceleration_alone_cannot_give_the_mean_thrust():
+    m = _model(accel=True)
+    assert not m.mean_observable()[0]
+    with pytest.raises(ModelError, match="not observable"):
+        ThrustEstimator(m).fit()
+    with pytest.warns(UnobservableMeanWarning):
+        ThrustEstimator(m, method="augmented", allow_unobservable_mean=True).fit()
+
+
+def test_model_json_round_trip_without_code(tmp_path):
+    m = _model(turbine="nrel-5mw")
+    p = m.to_json(tmp_path / "tower.json")
+    est = ThrustEstimator.from_model(p, method="augmented")
+    assert est.model_.turbine == "nrel-5mw"
+    np.testing.assert_allclose(est.model_.A, m.A)
+    assert est.model_.input_offset == 4e5
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"A": [[0.5]]}))
+    with pytest.raises(ModelError, match="lacks field"):
+        TowerModel.load(bad)
+    with pytest.raises(ModelError, match="not found"):
+        TowerModel.load(tmp_path / "missing.json")
+
+
+def test_unstable_model_is_refused():
+    with pytest.raises(ModelError, match="unstable"):
+        TowerModel(A=[[1.01]], B=[[1.0]], C=[[1.0]], D=[[0.0]], dt=0.01,
+                   output_names=("TTDspFA",))
+
+
+def _synthetic_surface():
+    lam = np.linspace(1.0, 14.0, 53)
+    bet = np.linspace(-2.0, 30.0, 33)
+    L, Bd = np.meshgrid(lam, bet, indexing="ij")
+    # C_T rising then saturating in lambda: C_T/lambda^2 has a maximum near lambda = 2
+    ct = 0.9 * (1 - np.exp(-(L / 2.2) ** 3)) * np.exp(-Bd / 12.0)
+    cq = 0.06 * np.sin(np.clip(L / 14 * np.pi, 0, np.pi)) * np.exp(-Bd / 15.0)
+    return AeroSurface(lam, bet, ct, cq, tip_radius=60.0, air_density=1.225, turbine="toy")
+
+
+def test_not_operating_gives_flag_not_division_by_zero():
+    inv = TableInverse(_synthetic_surface())
+    U, fl = inv.wind_speed_arrays([4e5, 4e5, 4e5], [0.0, -1.0, 1.2], [0.1, 0.1, 0.1])
+    assert np.isnan(U[0]) and np.isnan(U[1]) and np.isfinite(U[2])
+    assert fl.tolist()[:2] == [1, 1] and fl[2] in (0, 2)
+    est = ThrustEstimator(_model(), inverse=inv).fit()
+    e = est.step(0.3, rotor_speed_rpm=0.0, pitch_deg=3.0)
+    assert e.flag == 1 and math.isnan(e.wind) and math.isfinite(e.thrust)
+
+
+def test_rotor_ekf_and_fused_refuse_a_parked_rotor():
+    from towerwind.estimate.fused import FusedEstimator
+    from towerwind.estimate.rotor import RotorEKF
+
+    surf = _synthetic_surface()
+    r = RotorEKF("nrel-5mw", surface=surf).fit(dt=0.01)
+    with pytest.raises(NotOperatingError, match="rpm"):
+        r.step(0.0, 5.0, 1e4)
+    f = FusedEstimator(_model(), "nrel-5mw", surface=surf).fit()
+    with pytest.raises(NotOperatingError):
+        f.step(0.31, 0.0, 5.0, 1e4)
+    ds = _record(np.full(50, 0.3))
+    ds["RotSpeed"] = ("time", np.zeros(50), {"units": "rpm"})
+    ds["BldPitch1"] = ("time", np.zeros(50), {"units": "deg"})
+    ds["GenTq"] = ("time", np.zeros(50), {"units": "kN-m"})
+    with pytest.raises(NotOperatingError, match="not operating"):
+        f.run(ds)
+
+
+def test_step_with_inverse_returns_wind():
+    surf = _synthetic_surface()
+    inv = TableInverse(surf)
+    est = ThrustEstimator(_model(), inverse=inv, forgetting_factor=0.98).fit()
+    for _ in range(3000):
+        e = est.step(0.3, rotor_speed_rpm=12.0, pitch_deg=5.0)
+    om = 12.0 * np.pi / 30
+    F_back = surf.thrust(e.wind, om, 5.0)
+    assert F_back == pytest.approx(e.thrust, rel=2e-3)
+
+
+def test_metrics_on_analytic_signals():
+    dt = 0.1
+    t = np.arange(0, 2000, dt)
+    rng = np.random.default_rng(0)
+    x = np.convolve(rng.normal(size=t.size + 200), np.ones(20) / 20, mode="same")[:t.size]
+    y = np.roll(x, 5)  # y lags x by 0.5 s
+    assert lag_seconds(y, x, dt) == pytest.approx(0.5, abs=0.05)
+    assert lag_seconds(x, y, dt) == pytest.approx(-0.5, abs=0.05)
+    assert rmse(x + 1.0, x) == pytest.approx(1.0)
+    assert bias(x - 0.3, x) == pytest.approx(-0.3)
+    assert correlation(2 * x + 1, x) == pytest.approx(1.0)
+    assert thrust_mean_abs_error_percent([110.0, 90.0], [100.0, 100.0]) == pytest.approx(10.0)
+    assert band_coherence(x, x, dt, (0.02, 0.1)) == pytest.approx(1.0)
+    assert band_coherence(rng.normal(size=t.size), x, dt, (0.02, 0.1)) < 0.2
+
+
+def test_no_warnings_from_a_plain_fit():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ThrustEstimator(_model()).fit()
