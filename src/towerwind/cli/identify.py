@@ -1,0 +1,108 @@
+"""``towerwind identify``: subspace identification of the tower from a record."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("identify")
+    def identify(
+        data: Path = typer.Argument(..., help="Record: .outb/.out/.nc/.parquet/.csv with "
+                                    "OpenFAST channel names"),
+        input: str = typer.Option("RtAeroFxh", "--input",
+                                  help="Thrust input: RtAeroFxh, bem or a channel name"),
+        output: str = typer.Option("TTDspFA", "--output",
+                                   help="Tower channel: TTDspFA, YawBrTAxp, TwrBsMyt..."),
+        order: str = typer.Option("auto", "--order", help="auto or an integer"),
+        decimate: int = typer.Option(2, "--decimate", help="Anti-aliased decimation factor"),
+        t_min: float = typer.Option(60.0, "--t-min", help="Discard t < T_MIN s (start-up)"),
+        t_max: float = typer.Option(None, "--t-max", help="Discard t > T_MAX s"),
+        horizon: int = typer.Option(None, "--horizon", help="Block rows (default: from data)"),
+        validate: list[Path] = typer.Option(None, "--validate",
+                                            help="Other record(s) for the validation VAF"),
+        turbine: str = typer.Option(None, "--turbine", help="Turbine name/.yaml/.fst (bem)"),
+        wind_channel: str = typer.Option("RtVAvgxh", "--wind-channel",
+                                         help="Wind channel for --input bem"),
+        method: str = typer.Option("pbsid", "--method",
+                                   help="pbsid (closed-loop consistent, default) or n4sid"),
+        out: Path = typer.Option(..., "--out", help="Model JSON to write"),
+        json_out: bool = typer.Option(False, "--json", help="Print a JSON summary"),
+        plots: Path = typer.Option(None, "--plots", help="Folder for the figures"),
+    ) -> None:
+        """Identify the thrust-to-tower state-space model and write it as JSON."""
+        import warnings
+
+        import numpy as np
+
+        from towerwind.cli._common import dumps
+        from towerwind.exceptions import InputDataError
+        from towerwind.io import read_record
+        from towerwind.sysid import identify_tower, resample_to, tower_signals
+
+        t_start = time.perf_counter()
+        if order == "auto":
+            order_arg: int | str = "auto"
+        else:
+            try:
+                order_arg = int(order)
+            except ValueError:
+                raise InputDataError(f"--order {order!r}: expected 'auto' or an integer") from None
+        ds = read_record(data)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            model = identify_tower(ds, input=input, output=output, method=method,
+                                   order=order_arg, horizon=horizon, decimate=decimate,
+                                   t_min=t_min, t_max=t_max, turbine=turbine,
+                                   wind_channel=wind_channel)
+
+            def scored(record):
+                u, y, dt, info = tower_signals(record, input=input, output=output,
+                                               t_min=t_min, t_max=t_max, turbine=turbine,
+                                               wind_channel=wind_channel)
+                u = resample_to(u, dt, model.dt)
+                y = resample_to(y, dt, model.dt)
+                return u, y, info, float(np.mean(model.vaf(u, y)))
+
+            u_tr, y_tr, info_tr, vaf_train = scored(ds)
+            val = [(p, *scored(read_record(p))) for p in (validate or [])]
+        for w in caught:
+            typer.secho(f"warning: {w.message}", fg=typer.colors.YELLOW, err=True)
+        model.meta["vaf_percent"] = vaf_train
+        if val:
+            model.meta["validation"] = [{"source": str(p), "vaf_percent": v}
+                                        for p, _, _, _, v in val]
+        model.to_json(out)
+        if plots is not None:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            from towerwind.sysid.plots import plot_comparison, plot_singular_values
+
+            plots.mkdir(parents=True, exist_ok=True)
+            plot_singular_values(model, plots / "singular_values.png")
+            plot_comparison(model, u_tr, y_tr, plots / "comparison_training.png",
+                            title=f"{data.name} (training)", t0=info_tr["t_range"][0])
+            for k, (p, u_v, y_v, info_v, _) in enumerate(val):
+                plot_comparison(model, u_v, y_v, plots / f"comparison_validation_{k + 1}.png",
+                                title=f"{p.name} (validation)", t0=info_v["t_range"][0])
+        summary = {
+            "order": model.order,
+            "modes": [{"frequency_hz": d["frequency_hz"], "damping_ratio": d["damping_ratio"]}
+                      for d in model.modes() if d["damping_ratio"] < 1.0],
+            "vaf_percent": vaf_train,
+            "vaf_validation_percent": (float(np.mean([v[-1] for v in val])) if val else None),
+            "samples": model.meta["samples"],
+            "seconds": time.perf_counter() - t_start,
+        }
+        if json_out:
+            typer.echo(dumps(summary))
+        else:
+            typer.echo(f"wrote {out}: order {model.order}, VAF {vaf_train:.1f} %"
+                       + (f", validation {summary['vaf_validation_percent']:.1f} %" if val
+                          else ""))
+            for d in summary["modes"]:
+                typer.echo(f"  mode {d['frequency_hz']:.4f} Hz, damping {d['damping_ratio']:.4f}")

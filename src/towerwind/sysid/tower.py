@@ -1,0 +1,193 @@
+"""Hammerstein tower identification from OpenFAST-style records (thesis §3.2, §3.4).
+
+The static nonlinearity (aerodynamics) gives the thrust input, either recorded
+(``RtAeroFxh``) or computed by the BEM from wind, rotor speed and pitch; the LTI part
+(tower) is identified from thrust to a tower channel.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from towerwind.exceptions import InputDataError
+from towerwind.io import channel_si, read_record, require_channels, si_conversion, time_slice
+from towerwind.sysid.identify import IdentificationWarning, identify_n4sid, identify_pbsid
+from towerwind.sysid.model import StateSpaceModel
+
+__all__ = ["OUTPUT_CHANNELS", "bem_thrust_input", "identify_tower", "tower_signals"]
+
+#: tower channels the identification is meant for
+OUTPUT_CHANNELS = ("TTDspFA", "YawBrTAxp", "TwrBsMyt")
+
+
+def _turbine(turbine: Any):
+    if turbine is None:
+        raise InputDataError("input 'bem' needs a turbine (name, .yaml or .fst)")
+    if isinstance(turbine, str | Path):
+        from towerwind.turbine import load_turbine
+
+        return load_turbine(turbine)
+    return turbine
+
+
+def bem_thrust_input(ds: xr.Dataset, turbine: Any, wind_channel: str = "RtVAvgxh",
+                     ) -> np.ndarray:
+    """Rotor thrust from the BEM for the wind, rotor speed and pitch of a record (N).
+
+    The thesis's input (eq 3.58): ``F_T = 0.5 rho pi R^2 C_T(lambda, beta) U^2`` from
+    ``towerwind.aero.rotor_loads`` on the channels `wind_channel` (m/s), ``RotSpeed``
+    (rpm) and ``BldPitch1`` (deg).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Record (see :func:`towerwind.io.read_record`).
+    turbine : Turbine or str or pathlib.Path
+        Turbine description or a name/path for ``towerwind.turbine.load_turbine``.
+    wind_channel : {"RtVAvgxh", "Wind1VelX"} or str, optional
+        ``RtVAvgxh``: AeroDyn's node-averaged relative inflow (contains the tower
+        velocity, so aerodynamic damping enters the thrust); ``Wind1VelX``: undisturbed
+        hub-height wind.
+
+    Returns
+    -------
+    ndarray of shape (N,) (N)
+
+    Raises
+    ------
+    InputDataError
+        Missing channels or no turbine.
+    """
+    require_channels(ds, [wind_channel, "RotSpeed", "BldPitch1"])
+    from towerwind.aero import rotor_loads
+
+    wind = channel_si(ds, wind_channel)
+    rpm = channel_si(ds, "RotSpeed") * 30.0 / np.pi
+    pitch = np.degrees(channel_si(ds, "BldPitch1"))
+    loads = rotor_loads(_turbine(turbine), wind, rpm, pitch)
+    thrust = np.asarray(loads["thrust"].values, dtype=float).ravel()
+    if "converged" in loads and not bool(np.all(loads["converged"].values)):
+        warnings.warn("BEM did not converge at every sample of the record",
+                      IdentificationWarning, stacklevel=2)
+    return thrust
+
+
+def tower_signals(ds: xr.Dataset, *, input: str = "RtAeroFxh", output: str = "TTDspFA",
+                  t_min: float = 60.0, t_max: float | None = None, turbine: Any = None,
+                  wind_channel: str = "RtVAvgxh") -> tuple[np.ndarray, np.ndarray, float,
+                                                           dict]:
+    """Thrust input and tower output of a record in SI, start-up discarded.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Record with OpenFAST channel names.
+    input : str, optional
+        ``"RtAeroFxh"`` (aerodynamic thrust, N), ``"bem"`` (BEM thrust from
+        `wind_channel`, ``RotSpeed``, ``BldPitch1``) or any channel name.
+    output : str, optional
+        ``"TTDspFA"`` (m), ``"YawBrTAxp"`` (m/s^2), ``"TwrBsMyt"`` (kN-m, returned in N m)...
+    t_min, t_max : float, optional (s)
+        Time window (default: discard the first 60 s).
+    turbine : optional
+        Needed for ``input="bem"``.
+    wind_channel : str, optional
+
+    Returns
+    -------
+    u : ndarray (N or the channel's SI unit)
+    y : ndarray (SI)
+    dt : float (s)
+    info : dict
+        ``source``, ``input``, ``output``, ``input_units``, ``output_units`` (SI),
+        ``t_range`` (s), ``samples``.
+    """
+    ds = time_slice(ds, t_min, t_max)
+    require_channels(ds, [output])
+    if input == "RotThrust":
+        warnings.warn("RotThrust is the shaft force incl. rotor weight along the tilted shaft "
+                      "and inertial loads, not the aerodynamic thrust: use RtAeroFxh",
+                      IdentificationWarning, stacklevel=2)
+    if input == "bem":
+        u = bem_thrust_input(ds, turbine, wind_channel)
+        u_units = "N"
+        in_name = f"bem({wind_channel})"
+    else:
+        require_channels(ds, [input])
+        u = channel_si(ds, input)
+        u_units = si_conversion(ds[input].attrs.get("units", "-"), channel=input)[0]
+        in_name = input
+    y = channel_si(ds, output)
+    y_units = si_conversion(ds[output].attrs.get("units", "-"), channel=output)[0]
+    t = ds["time"].values
+    info = {"source": str(ds.attrs.get("source", "<dataset>")), "input": in_name,
+            "output": output, "input_units": u_units, "output_units": y_units,
+            "t_range": [float(t[0]), float(t[-1])], "samples": int(t.size)}
+    if input == "bem":
+        info["wind_channel"] = wind_channel
+    return u, y, float(ds.attrs.get("dt", t[1] - t[0])), info
+
+
+def identify_tower(data: str | Path | xr.Dataset, *, input: str = "RtAeroFxh",
+                   output: str = "TTDspFA", method: str = "pbsid", order: int | str = "auto",
+                   horizon: int | None = None, decimate: int = 2, t_min: float = 60.0,
+                   t_max: float | None = None, turbine: Any = None,
+                   wind_channel: str = "RtVAvgxh", weighting: str | None = None,
+                   factorization: str = "gram", refine: str = "bd",
+                   feedthrough: bool | None = None, detrend: str = "mean",
+                   n_max: int = 12) -> StateSpaceModel:
+    """Identify the thrust-to-tower model of a record (file or dataset).
+
+    Parameters
+    ----------
+    data : str, pathlib.Path or xarray.Dataset
+        ``.outb``/``.out``/``.nc``/``.parquet``/``.csv`` with OpenFAST channel names, or a
+        record already read.
+    input, output, t_min, t_max, turbine, wind_channel
+        See :func:`tower_signals`.
+    method : {"pbsid", "n4sid"}, optional
+        Default ``"pbsid"``: consistent under the aerodynamic-damping feedback.
+    order, horizon, decimate, factorization, refine, detrend, n_max
+        See :func:`identify_n4sid`.
+    weighting : str, optional
+        Default ``"n4sid"`` for N4SID, ``"none"`` for PBSID.
+    feedthrough : bool, optional
+        Default: ``False`` for a displacement output (unit m: force to displacement is
+        strictly proper, and the thrust reacts to the tower velocity within the sample),
+        ``True`` otherwise (acceleration and bending moment respond at once).
+
+    Returns
+    -------
+    StateSpaceModel
+        With provenance in ``meta``: ``source``, ``channels``, ``t_range``, ``decimate``,
+        ``turbine``, ``sample_rate_hz``.
+    """
+    ds = read_record(data) if isinstance(data, str | Path) else data
+    u, y, dt, info = tower_signals(ds, input=input, output=output, t_min=t_min, t_max=t_max,
+                                   turbine=turbine, wind_channel=wind_channel)
+    tname = None
+    if turbine is not None:
+        tname = turbine if isinstance(turbine, str) else getattr(turbine, "name", str(turbine))
+    meta = {"provenance": {"source": info["source"], "channels":
+                           {"input": info["input"], "output": info["output"]},
+                           "t_range": info["t_range"], "decimate": int(decimate),
+                           "turbine": str(tname) if tname is not None else None,
+                           "record_dt": dt, "sample_rate_hz": 1.0 / (dt * decimate)}}
+    if feedthrough is None:
+        feedthrough = info["output_units"] != "m"
+    kw = dict(order=order, horizon=horizon, factorization=factorization, refine=refine,
+              feedthrough=feedthrough,
+              detrend=detrend,
+              decimate=decimate, n_max=n_max, input_names=[info["input"]],
+              output_names=[output], input_units=[info["input_units"]],
+              output_units=[info["output_units"]], meta=meta)
+    if method == "n4sid":
+        return identify_n4sid(u, y, dt, weighting=weighting or "n4sid", **kw)
+    if method == "pbsid":
+        return identify_pbsid(u, y, dt, weighting=weighting or "none", **kw)
+    raise InputDataError(f"method must be 'n4sid' or 'pbsid', got {method!r}")

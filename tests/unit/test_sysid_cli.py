@@ -1,0 +1,76 @@
+"""``towerwind identify`` on small synthetic records."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from threadpoolctl import threadpool_limits
+from typer.testing import CliRunner
+
+from towerwind.cli import app
+from towerwind.exceptions import InputDataError
+from towerwind.io import record_from_arrays, write_record
+from towerwind.sysid import StateSpaceModel
+from towerwind.sysid.synthetic import two_mode_tower_data
+
+
+@pytest.fixture(autouse=True)
+def _one_blas_thread():
+    # small dense problems: threaded BLAS only thrashes on the shared 2-core machines
+    with threadpool_limits(1):
+        yield
+
+
+def _record(path, seed):
+    u, y, truth = two_mode_tower_data(8000, dt=0.05, seed=seed)
+    t = np.arange(u.size) * 0.05
+    ds = record_from_arrays(t, {"RtAeroFxh": u, "TTDspFA": y}, source=f"synthetic {seed}")
+    return write_record(ds, path), truth
+
+
+def test_identify_command_json_model_and_plots(tmp_path):
+    train, truth = _record(tmp_path / "train.nc", 1)
+    val, _ = _record(tmp_path / "val.parquet", 2)
+    out = tmp_path / "tower.json"
+    plots = tmp_path / "plots"
+    result = CliRunner().invoke(app, [
+        "identify", str(train), "--input", "RtAeroFxh", "--output", "TTDspFA", "--t-min", "0",
+        "--decimate", "1", "--validate", str(val), "--method", "pbsid", "--out", str(out),
+        "--json", "--plots", str(plots)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert set(summary) == {"order", "modes", "vaf_percent", "vaf_validation_percent",
+                            "samples", "seconds"}
+    assert summary["order"] == 4
+    got = [m["frequency_hz"] for m in summary["modes"]]
+    np.testing.assert_allclose(got, truth["frequency_hz"], rtol=0.01)
+    assert summary["vaf_validation_percent"] > 99.0
+    model = StateSpaceModel.from_json(out)
+    assert model.meta["provenance"]["source"] == str(train)
+    assert model.meta["validation"][0]["source"] == str(val)
+    for name in ("singular_values.png", "comparison_training.png",
+                 "comparison_validation_1.png"):
+        assert (plots / name).stat().st_size > 1000
+
+
+def test_identify_command_errors(tmp_path):
+    train, _ = _record(tmp_path / "train.nc", 1)
+    r = CliRunner().invoke(app, ["identify", str(train), "--output", "YawBrTAxp", "--t-min", "0",
+                                 "--out", str(tmp_path / "m.json")])
+    assert isinstance(r.exception, InputDataError)
+    assert "'YawBrTAxp'" in str(r.exception) and "train.nc" in str(r.exception)
+    r = CliRunner().invoke(app, ["identify", str(train), "--order", "many", "--t-min", "0",
+                                 "--out", str(tmp_path / "m.json")])
+    assert isinstance(r.exception, InputDataError)
+    assert "--order 'many'" in str(r.exception)
+
+
+@pytest.mark.parametrize("order", ["2", "auto"])
+def test_identify_command_text_output(tmp_path, order):
+    train, _ = _record(tmp_path / "train.nc", 3)
+    r = CliRunner().invoke(app, ["identify", str(train), "--t-min", "0", "--order", order,
+                                 "--method", "n4sid", "--out", str(tmp_path / "m.json")])
+    assert r.exit_code == 0, r.output
+    assert "wrote" in r.stdout and "mode" in r.stdout
