@@ -13,8 +13,13 @@ from pathlib import Path
 
 import matplotlib
 import pytest
+from threadpoolctl import threadpool_limits
 
 matplotlib.use("Agg")
+
+# Tests run two xdist workers on two cores: threaded BLAS on top of that
+# oversubscribes the machine (10-20x slower identification, measured).
+threadpool_limits(1)
 
 ROOT = Path(__file__).resolve().parents[1]
 
