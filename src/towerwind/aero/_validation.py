@@ -1,0 +1,67 @@
+"""Input checks of the aero API: every message names the argument and the bad value."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from towerwind.exceptions import InputDataError
+
+
+def _first_bad(a: np.ndarray, bad: np.ndarray) -> str:
+    idx = np.unravel_index(int(np.flatnonzero(bad.ravel())[0]), a.shape) if a.ndim else ()
+    val = a[idx] if a.ndim else a[()]
+    where = f"[{', '.join(str(int(i)) for i in idx)}]" if a.ndim else ""
+    try:
+        return f"{where}={float(val):g}"
+    except (TypeError, ValueError):
+        return f"{where}={val!r}"
+
+
+def as_float_array(value: Any, name: str, *, minimum: float | None = None,
+                   strictly: bool = False, unit: str = "") -> np.ndarray:
+    """``value`` as a float64 array; finite and (optionally) bounded below.
+
+    Raises
+    ------
+    InputDataError
+        Non-numeric, NaN/inf, or below ``minimum`` (``strictly``: at or below),
+        naming ``name``, the index and the value.
+    """
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputDataError(f"{name} must be numeric, got {value!r}") from exc
+    u = f" {unit}" if unit else ""
+    if a.size == 0:
+        raise InputDataError(f"{name} is empty")
+    bad = ~np.isfinite(a)
+    if np.any(bad):
+        raise InputDataError(f"{name} must be finite, got {name}{_first_bad(a, bad)}{u}")
+    if minimum is not None:
+        bad = a <= minimum if strictly else a < minimum
+        if np.any(bad):
+            cmp = ">" if strictly else ">="
+            raise InputDataError(
+                f"{name} must be {cmp} {minimum:g}{u}, got {name}{_first_bad(a, bad)}{u}"
+            )
+    return a
+
+
+def as_vector(value: Any, name: str, **kw: Any) -> np.ndarray:
+    """A 1-D float array (a scalar becomes length 1)."""
+    a = np.atleast_1d(as_float_array(value, name, **kw))
+    if a.ndim != 1:
+        raise InputDataError(f"{name} must be 1-D, got shape {a.shape}")
+    return a
+
+
+def optional_density(value: Any, default: float) -> float:
+    """``air_density`` override (kg/m^3) or the turbine's value."""
+    if value is None:
+        return float(default)
+    a = as_float_array(value, "air_density", minimum=0.0, strictly=True, unit="kg/m^3")
+    if a.ndim != 0:
+        raise InputDataError(f"air_density must be a scalar, got shape {a.shape}")
+    return float(a)

@@ -1,0 +1,94 @@
+"""Steady BEM against OpenFAST v5 steady-wind operating points (openfast/README.md §2).
+
+The "pluck" runs hold steady uniform wind with the controller active; means over
+t >= 60 s. OpenFAST is aeroelastic and unsteady where we are rigid and steady:
+flexible blades (5MW tip deflection 5.2 m at 11 m/s), unsteady airfoil
+aerodynamics (UA_Mod 3), Pitt/Peters skewed wake for the 5-deg tilt, tower
+potential flow (5MW), AeroDyn's own high-induction curve (a_c = 0.35). Measured
+(docs/aero.md): our thrust is 5.0-5.3 % (WindPACT) and 7.3-10.7 % (5MW) above
+RtAeroFxh, power 3.9-7.8 % above GenPwr/GenEff; with the WindPACT rotor read
+from the OpenFAST deck itself (17 AeroDyn nodes, AIDrag/TIDrag off) 3.3-4.8 %.
+The bounds below are those envelopes rounded up, one-sided because every
+neglected effect lowers the loads; the ratios between operating points, where
+the offsets largely cancel, are held to 3 % (measured 0.6-2.5 %).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from towerwind.aero import rotor_loads
+from towerwind.turbine import load_turbine
+
+CASES = {
+    "windpact-1.5mw": ["WP1.5MW_pluck_U14", "WP1.5MW_pluck_U18"],
+    "nrel-5mw": ["NREL5MW_pluck_U11", "NREL5MW_pluck_U14", "NREL5MW_pluck_U18"],
+}
+#: (thrust, power) upper bounds of the relative excess of steady BEM over OpenFAST
+BOUNDS = {"windpact-1.5mw": (0.07, 0.09), "nrel-5mw": (0.12, 0.09)}
+
+_CHANNELS = ("Wind1VelX", "RotSpeed", "BldPitch1", "RtAeroFxh", "GenPwr")
+
+
+def _means(path):
+    from openfast_io.FAST_output_reader import FASTOutputFile
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        df = FASTOutputFile(str(path)).toDataFrame()
+    cols = {c.split("_[")[0]: c for c in df.columns}
+    keep = df[cols["Time"]] >= 60.0
+    return {k: float(df.loc[keep, cols[k]].mean()) for k in _CHANNELS}
+
+
+@pytest.fixture(scope="module")
+def operating_points(openfast_dir):
+    out = {}
+    for name, cases in CASES.items():
+        out[name] = []
+        for case in cases:
+            path = openfast_dir / "modal" / case / f"{case}.outb"
+            assert path.is_file(), f"missing OpenFAST reference {path}"
+            out[name].append(_means(path))
+    return out
+
+
+def _bem(turbine, m):
+    return rotor_loads(turbine, m["Wind1VelX"], m["RotSpeed"], m["BldPitch1"],
+                       include_shaft_tilt=True)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_thrust_and_power_close_to_openfast(name, operating_points):
+    t = load_turbine(name)
+    t_bound, p_bound = BOUNDS[name]
+    for m in operating_points[name]:
+        ds = _bem(t, m)
+        assert bool(ds.converged)
+        dt = float(ds.thrust) / m["RtAeroFxh"] - 1.0
+        mech = m["GenPwr"] * 1e3 / t.drivetrain.generator_efficiency
+        dp = float(ds.power) / mech - 1.0
+        assert 0.0 < dt < t_bound, f"{name} U={m['Wind1VelX']:.1f}: thrust {dt:+.2%}"
+        assert 0.0 < dp < p_bound, f"{name} U={m['Wind1VelX']:.1f}: power {dp:+.2%}"
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_thrust_ratios_between_operating_points(name, operating_points):
+    t = load_turbine(name)
+    pts = operating_points[name]
+    ours = np.array([float(_bem(t, m).thrust) for m in pts])
+    ref = np.array([m["RtAeroFxh"] for m in pts])
+    np.testing.assert_allclose(ours[1:] / ours[:-1], ref[1:] / ref[:-1], rtol=0.03)
+
+
+def test_windpact_deck_rotor_within_5_percent(openfast_dir, operating_points):
+    deck = openfast_dir / "WP1.5MW_U14_TIB_s2401" / "input_deck" / "WP1.5MW_U14_TIB_s2401.fst"
+    t = load_turbine(deck)
+    assert t.aero_options["drag_in_axial_induction"] is False
+    for m in operating_points["windpact-1.5mw"]:
+        ds = _bem(t, m)
+        assert bool(ds.converged)
+        assert float(ds.thrust) == pytest.approx(m["RtAeroFxh"], rel=0.05)
