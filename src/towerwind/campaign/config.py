@@ -86,6 +86,18 @@ class CampaignConfig(_Strict):
     openfast_files : list of path, optional
         Evaluate these OpenFAST records instead of simulating (the matrix keys
         are then ignored).
+    identification_file : path, optional
+        Identify the tower model and calibrate the aero surface on this record
+        (e.g. an OpenFAST run with a perturbed pitch) instead of a simulated one.
+    model : path, optional
+        Use this identified tower model (JSON); the aero calibration is still fitted
+        on the identification record.
+    identification : mapping
+        The simulated identification record (``wind_speed`` 18 m/s, TI 0.16,
+        ``duration`` 600 s, ``seed``, ``prbs_amplitude_deg`` 0.5, ``order`` auto).
+    noise : mapping
+        Sensor noise RMS: ``deflection_m`` 0.001, ``acceleration_mps2`` 0.08,
+        ``moment_Nm`` 0.
     """
 
     turbine: str
@@ -103,6 +115,8 @@ class CampaignConfig(_Strict):
     identification: IdentificationConfig = Field(default_factory=IdentificationConfig)
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
     openfast_files: list[Path] = Field(default_factory=list)
+    identification_file: Path | None = None
+    model: Path | None = None
 
     @field_validator("turbulence_intensities")
     @classmethod
@@ -183,11 +197,15 @@ def load_campaign(source: str | Path | dict[str, Any]) -> CampaignConfig:
             raise ConfigurationError(f"{p}: invalid YAML ({exc})") from exc
         where = str(p)
         base = p.parent
-        if isinstance(data, dict) and data.get("openfast_files"):
+        if isinstance(data, dict):
             data = dict(data)
-            data["openfast_files"] = [
-                str(f if Path(f).is_absolute() else base / f) for f in data["openfast_files"]
-            ]
+            if data.get("openfast_files"):
+                data["openfast_files"] = [
+                    str(f if Path(f).is_absolute() else base / f) for f in data["openfast_files"]
+                ]
+            for k in ("identification_file", "model"):
+                if data.get(k) and not Path(data[k]).is_absolute():
+                    data[k] = str(base / data[k])
     if not isinstance(data, dict):
         raise ConfigurationError(f"{where}: a campaign must be a mapping of keys")
     try:
@@ -204,6 +222,9 @@ def load_campaign(source: str | Path | dict[str, Any]) -> CampaignConfig:
             raise ConfigurationError(f"{where}: turbulence_intensities is empty")
     else:
         missing = [str(f) for f in cfg.openfast_files if not Path(f).is_file()]
+        if cfg.identification_file is None and cfg.model is None:
+            raise ConfigurationError(f"{where}: openfast_files needs identification_file "
+                                     "(a record to identify the tower on) or model")
         if missing:
             raise ConfigurationError(f"{where}: openfast_files not found: {missing}")
     from towerwind.turbine import load_turbine

@@ -209,7 +209,7 @@ def _run_dask(todo, args, runner, scheduler, n_workers, record_ok, record_err, b
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=50)
+                               dashboard_address=":0", silence_logs=50)
         client = Client(cluster)
     else:
         try:
