@@ -1,0 +1,115 @@
+"""``towerwind simulate``: run the time-domain simulator and write a record (.nc / .parquet)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+
+def _load_field(path: Path):
+    from towerwind.exceptions import InputDataError
+
+    suffix = path.suffix.lower()
+    if suffix == ".bts":
+        from towerwind.wind import read_bts
+
+        return read_bts(path)
+    if suffix == ".npz":
+        from towerwind.wind import read_wind_npz
+
+        return read_wind_npz(path)
+    if suffix == ".nc":
+        import xarray as xr
+
+        if not path.is_file():
+            raise InputDataError(f"wind file {path} does not exist")
+        return xr.load_dataset(path)
+    raise InputDataError(f"--wind-file {path}: unsupported type {suffix!r} (.bts, .npz, .nc)")
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("simulate")
+    def simulate_cmd(
+        turbine: str = typer.Option("windpact-1.5mw", "--turbine",
+                                    help="Built-in name, .yaml or .fst"),
+        wind_speed: float = typer.Option(None, "--wind-speed",
+                                         help="Mean hub-height wind speed (m/s) of a generated "
+                                              "field (not with --wind-file)"),
+        ti: float = typer.Option(0.16, "--ti", help="Turbulence intensity (-); 0 = steady wind"),
+        duration: float = typer.Option(600.0, "--duration", help="Simulated time (s)"),
+        seed: int = typer.Option(1, "--seed", help="Seed of the wind field (and sensor noise)"),
+        prbs_pitch: float = typer.Option(0.0, "--prbs-pitch",
+                                         help="Random binary pitch perturbation amplitude (deg)"),
+        prbs_clock: float = typer.Option(0.2, "--prbs-clock",
+                                         help="Clock interval of the perturbation (s)"),
+        wind_file: Path = typer.Option(None, "--wind-file",
+                                       help="TurbSim .bts, project .npz or field .nc"),
+        dt: float = typer.Option(0.01, "--dt", help="Time step (s)"),
+        shear: float = typer.Option(0.2, "--shear", help="Power-law shear exponent (-)"),
+        flap: bool = typer.Option(True, "--flap/--no-flap", help="Blade flap DOFs"),
+        drivetrain: str = typer.Option("flexible", "--drivetrain",
+                                       help="'flexible' or 'rigid'"),
+        sensor_noise: bool = typer.Option(False, "--sensor-noise/--no-sensor-noise",
+                                          help="Add *_meas channels with default sensor noise"),
+        out: Path = typer.Option(..., "--out", help="Record to write (.nc or .parquet)"),
+    ) -> None:
+        """Simulate a turbine in turbulent (or steady) wind; print a one-line summary."""
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        from towerwind.exceptions import ConfigurationError
+        from towerwind.io import write_record
+        from towerwind.sim import PitchPerturbation, SensorConfig, simulate, steady_wind_field
+        from towerwind.turbine import load_turbine
+
+        if out.suffix.lower() not in (".nc", ".parquet"):
+            raise ConfigurationError(f"--out {out}: use a .nc or .parquet file name")
+        t = load_turbine(turbine)
+        if wind_file is not None:
+            if wind_speed is not None:
+                raise ConfigurationError("give either --wind-speed or --wind-file, not both")
+            field = _load_field(wind_file)
+        else:
+            if wind_speed is None:
+                raise ConfigurationError("give --wind-speed (m/s) or --wind-file")
+            if not ti >= 0:
+                raise ConfigurationError(f"--ti must be >= 0 (0 = steady wind), got {ti!r}")
+            c = t.controller
+            if not (c.cut_in_wind_speed <= wind_speed <= c.cut_out_wind_speed):
+                raise ConfigurationError(
+                    f"--wind-speed {wind_speed:g} m/s is outside the operating range "
+                    f"{c.cut_in_wind_speed:g}..{c.cut_out_wind_speed:g} m/s of {t.name!r}")
+            if ti == 0:
+                field = steady_wind_field(t, wind_speed, shear_exponent=shear)
+            else:
+                from towerwind.wind import generate_field
+
+                width = 10.0 * round(0.125 * t.rotor.diameter + 0.5)  # ~1.25 D, 10 m steps
+                field = generate_field(
+                    mean_wind_speed=wind_speed, hub_height=t.rotor.hub_height,
+                    grid_width=width, duration=duration + width / wind_speed + 5.0, dt=0.05,
+                    ny=15, turbulence_intensity=ti, shear_exponent=shear, seed=seed)
+        pert = (PitchPerturbation(prbs_pitch, prbs_clock, seed=seed + 1) if prbs_pitch > 0
+                else None)
+        if prbs_pitch < 0:
+            raise ConfigurationError(f"--prbs-pitch must be >= 0 deg, got {prbs_pitch!r}")
+        sensors = SensorConfig.default(seed=seed + 2) if sensor_noise else None
+        with Progress(TextColumn("simulating"), BarColumn(),
+                      TextColumn("{task.completed:.0f}/{task.total:.0f} s"),
+                      TimeRemainingColumn(), transient=True) as bar:
+            task = bar.add_task("sim", total=duration)
+
+            def progress(done: float, total: float) -> None:
+                bar.update(task, completed=min(done, total))
+
+            ds = simulate(t, field, duration=duration, dt=dt, pitch_perturbation=pert,
+                          sensors=sensors, progress=progress, blade_flap=flap,
+                          drivetrain=drivetrain)
+        write_record(ds, out)
+        s = ds.sel(time=slice(min(60.0, 0.5 * duration), None))
+        typer.echo(
+            f"{t.name}: {duration:g} s in {ds.attrs['wall_s']:.1f} s wall; means: GenPwr "
+            f"{float(s.GenPwr.mean()):.0f} kW, BldPitch1 {float(s.BldPitch1.mean()):.2f} deg, "
+            f"RotSpeed {float(s.RotSpeed.mean()):.3f} rpm, RtAeroFxh "
+            f"{float(s.RtAeroFxh.mean()) / 1e3:.1f} kN, TTDspFA {float(s.TTDspFA.mean()):.4f} m "
+            f"-> {out}")
