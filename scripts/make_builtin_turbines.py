@@ -102,7 +102,7 @@ def nrel5mw(shared: Path) -> None:
         max_pitch_rate_deg_s=8.0,
         pitch_actuator_time_constant=0.0,
         speed_filter_corner_hz=0.25,
-        dt=0.0125,
+        dt=0.01,  # DISCON acts every OpenFAST step (PC_DT = DT); the record step here
         cut_in_wind_speed=3.0,
         rated_wind_speed=11.4,
         cut_out_wind_speed=25.0,

@@ -415,7 +415,7 @@ controller:
   max_pitch_rate_deg_s: 8.0
   pitch_actuator_time_constant: 0.0
   speed_filter_corner_hz: 0.25
-  dt: 0.0125
+  dt: 0.01
   cut_in_wind_speed: 3.0
   rated_wind_speed: 11.4
   cut_out_wind_speed: 25.0
