@@ -21,6 +21,7 @@ from towerwind.estimate import (
     ThrustEstimator,
     TowerModel,
 )
+from towerwind.estimate.correction import DynamicCorrection
 from towerwind.estimate.fused import FusedEstimator
 
 
@@ -91,7 +92,14 @@ def main() -> None:
                   f"NumPy loop / step = {npk / s:.1f}x")
         fe = FusedEstimator(m, "nrel-5mw", surface=surf).fit()
         s = per_step(lambda v, f=fe: f.step(v, 12.0, 8.0, 4.3e4), Y[:50000])
-        print(f"  fused     step {s * 1e6:5.2f} us")
+        print(f"  fused     step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
+        # the calibrated best method: the same filter + the dynamic correction
+        X = np.column_stack([np.full(5000, 12.0), np.full(5000, 1.27), np.full(5000, 0.14)])
+        X += 0.01 * rng.standard_normal(X.shape)
+        dc = DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.01 * X[:, 1], 0.01)
+        fd = FusedEstimator(m, "nrel-5mw", surface=surf, correction=dc).fit()
+        s = per_step(lambda v, f=fd: f.step(v, 12.0, 8.0, 4.3e4), Y[:50000])
+        print(f"  fused-dyn step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
     print("== whole-record run, 10^6 samples ==")
     m = modal_model(5)
     T = 1_000_000
@@ -104,6 +112,15 @@ def main() -> None:
         est.run(ds)
         el = time.perf_counter() - t0
         print(f"  {meth:9s} n={m.n_states}: {el:.2f} s  ({T / el / 1e6:.2f} M samples/s)")
+    ds["RotSpeed"] = ("time", np.full(T, 12.1), {"units": "rpm"})
+    ds["BldPitch1"] = ("time", np.full(T, 8.0), {"units": "deg"})
+    ds["GenTq"] = ("time", np.full(T, 43.09), {"units": "kN-m"})
+    fe = FusedEstimator(m, "nrel-5mw", surface=surf).fit()
+    fe.run(ds.isel(time=slice(0, 1000)))
+    t0 = time.perf_counter()
+    fe.run(ds)
+    el = time.perf_counter() - t0
+    print(f"  fused     n={m.n_states}: {el:.2f} s  ({T / el / 1e6:.2f} M samples/s)")
     print("== inverse thrust -> wind, per sample ==")
     n = 200_000
     U = rng.uniform(8, 24, n)

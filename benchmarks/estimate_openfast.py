@@ -1,11 +1,22 @@
-"""Estimators vs baselines on the shared OpenFAST records (table of docs/estimate.md).
+"""Estimators vs baselines on the shared OpenFAST records (the table of docs/estimate.md).
 
-Tower model identified (towerwind.sysid, TTDspFA, decimate=1) on a DIFFERENT record of
-the same turbine, sensor noise 1 mm RMS on TTDspFA (seed 0), t >= 60 s, truth RtVAvgxh.
-BEM thrust/torque scale calibrated on the identification record. Also runs the
-uncalibrated inverse of the TRUE thrust (cost of the aerodynamic inversion alone).
+Protocol (issue #5): for every test record the tower model is identified
+(``towerwind.sysid.identify_tower``, TTDspFA, decimate=1) on a DIFFERENT record of the
+same turbine, and every setting is chosen on that identification/calibration record
+only: the BEM thrust/torque scales and the dynamic correction
+(``towerwind.estimate.pipeline.calibrate``), and the noise settings of the thesis
+KF+RLS and of the augmented KF (``tune_thrust_estimator`` grid, minimum thrust error).
+The thesis KF+RLS is run on the subspace model (``rls``) and on a 2-state modal model
+fitted on the same record (``rls-modal``, ``identify_modal_tower``).
+Sensor noise 1 mm RMS on TTDspFA (seed 0 on the test record, seed 1 on the
+calibration record), t >= 60 s, truth RtVAvgxh (wind) and RtAeroFxh (thrust); metrics
+from ``towerwind.evaluate.metrics``. Every method is run without (``/uncal``) and with
+(``/cal``) the calibration; ``fused-dyn`` exists only calibrated. Baselines: the hub
+anemometer (Wind1VelX), the inverse of the TRUE RtAeroFxh through the (un)calibrated
+steady BEM surface, and the peers' filters when their packages import (see
+``_peers``).
 
-    .venv/bin/python benchmarks/estimate_openfast.py [--out results/estimate_openfast.json]
+    .venv/bin/python benchmarks/estimate_openfast.py [--cases ...] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -19,15 +30,17 @@ from pathlib import Path
 import numpy as np
 
 from towerwind.estimate import AeroSurface, TableInverse
-from towerwind.estimate.metrics import wind_metrics
 from towerwind.estimate.pipeline import calibrate, estimate_record, score
+from towerwind.estimate.tower import identify_modal_tower
+from towerwind.estimate.tuning import tune_thrust_estimator
+from towerwind.evaluate.metrics import wind_metrics
 from towerwind.io import channel_si, read_record
 from towerwind.sysid import identify_tower
 from towerwind.turbine import load_turbine
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data" / "openfast"
-# test record -> identification record
+# test record -> identification / calibration record
 CASES = {
     "NREL5MW_U11_TIB_s1101": "NREL5MW_U14_PRBS_s1403",
     "NREL5MW_U14_TIB_s1401": "NREL5MW_U14_PRBS_s1403",
@@ -38,6 +51,28 @@ CASES = {
     "WP1.5MW_U25_TI12_s2501": "WP1.5MW_U18_PRBS_s2803",
 }
 TURBINE = {"NREL5MW": "nrel-5mw", "WP1.5MW": "windpact-1.5mw"}
+NOISE = {"TTDspFA": 1e-3}
+GRIDS = {
+    "rls": {"forgetting_factor": [0.95, 0.99, 0.995, 0.999],
+            "process_noise_scale": [1.0, 1e-2, 1e-4]},
+    "augmented": {"thrust_noise": [3e4, 1e5, 3e5, 1e6],
+                  "process_noise_scale": [1.0, 1e-1, 1e-2, 1e-3]},
+}
+KEYS = ("wind_rmse_mps", "wind_bias_mps", "wind_correlation", "wind_lag_s", "coherence_low",
+        "coherence_mid", "thrust_mean_abs_error_percent")
+ORDER = ("fused-dyn/cal", "fused/cal", "fused/uncal", "rotor-ekf/cal", "rotor-ekf/uncal",
+         "augmented/cal", "augmented/uncal", "rls/cal", "rls/uncal", "rls-modal/cal",
+         "rls-modal/uncal", "hub_anemometer",
+         "true_thrust/uncal", "true_thrust/cal", "welib-tnkf", "rosco-ekf")
+
+
+def _peers(ds, keep):
+    """Peer filters run on the same record when importable; {} otherwise.
+
+    Not wired in this round (see docs/estimate.md): the issue's figures are quoted
+    as the bar instead of being re-measured here.
+    """
+    return {}
 
 
 def main() -> None:
@@ -46,7 +81,7 @@ def main() -> None:
     ap.add_argument("--cases", nargs="*", default=list(CASES))
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    records, models, surfaces = {}, {}, {}
+    records, trained, surfaces = {}, {}, {}
 
     def rec(c):
         if c not in records:
@@ -61,46 +96,73 @@ def main() -> None:
         if tname not in surfaces:
             surfaces[tname] = AeroSurface.from_turbine(t)
         surf = surfaces[tname]
-        if train not in models:
+        if train not in trained:
             t0 = time.perf_counter()
-            models[train] = identify_tower(rec(train), output="TTDspFA", decimate=1,
-                                           turbine=tname)
-            print(f"identified on {train}: n={models[train].A.shape[0]} "
+            model = identify_tower(rec(train), output="TTDspFA", decimate=1, turbine=tname)
+            cal = calibrate(surf, rec(train), turbine=t, model=model, noise=NOISE, seed=1)
+            tuned = {m: tune_thrust_estimator(model, rec(train), method=m, grid=g, seed=1,
+                                              measurement_noise=NOISE["TTDspFA"]).best
+                     for m, g in GRIDS.items()}
+            # thesis KF + RLS also on a 2-state modal model fitted on the same record
+            modal = identify_modal_tower(rec(train), turbine=tname)
+            tuned["rls-modal"] = tune_thrust_estimator(
+                modal, rec(train), method="rls", seed=1, measurement_noise=NOISE["TTDspFA"],
+                grid={"forgetting_factor": GRIDS["rls"]["forgetting_factor"]}).best
+            trained[train] = (model, cal, tuned, modal)
+            print(f"trained on {train}: n={model.A.shape[0]}, k_T={cal['thrust_scale']:.3f}, "
+                  f"k_Q={cal['torque_scale']:.3f}, tuned {tuned} "
                   f"({time.perf_counter() - t0:.0f} s)", flush=True)
-        cal = calibrate(surf, rec(train), turbine=t)
+        model, cal, tuned, modal = trained[train]
         ds = rec(case)
-        est = estimate_record(ds, turbine=t, model=models[train],
-                              methods=("rls", "augmented", "rotor-ekf", "fused"), surface=surf,
-                              calibration=cal, noise={"TTDspFA": 1e-3}, seed=0)
-        res = score(est, ds, t_min=60.0)
+        res = {}
+        for tag, c, meths in (("uncal", None, ("rls", "augmented", "rotor-ekf", "fused")),
+                              ("cal", cal, ("rls", "augmented", "rotor-ekf", "fused",
+                                            "fused-dyn"))):
+            est = estimate_record(ds, turbine=t, model=model, methods=meths, surface=surf,
+                                  calibration=c, noise=NOISE, seed=0,
+                                  rls_kwargs=tuned["rls"], augmented_kwargs=tuned["augmented"])
+            sc = score(est, ds, t_min=60.0)
+            for m in meths:
+                res[f"{m}/{tag}"] = sc[m]
+            res["hub_anemometer"] = sc["hub_anemometer"]
+            est = estimate_record(ds, turbine=t, model=modal, methods=("rls",), surface=surf,
+                                  calibration=c, noise=NOISE, seed=0,
+                                  rls_kwargs=tuned["rls-modal"])
+            res[f"rls-modal/{tag}"] = score(est, ds, t_min=60.0)["rls"]
         keep = ds["time"].values >= 60
         F = channel_si(ds, "RtAeroFxh")
-        for lab, k in (("true_thrust_uncalibrated", 1.0),
-                       ("true_thrust_calibrated", cal["thrust_scale"])):
+        Ut = channel_si(ds, "RtVAvgxh")
+        for tag, k in (("uncal", 1.0), ("cal", cal["thrust_scale"])):
             U, _ = TableInverse(surf, thrust_scale=k).wind_speed(F, ds)
-            res[lab] = wind_metrics(U[keep], channel_si(ds, "RtVAvgxh")[keep], 0.01)
-        res["calibration"] = dict(cal)
+            res[f"true_thrust/{tag}"] = wind_metrics(U[keep], Ut[keep], 0.01)
+        res.update(_peers(ds, keep))
+        res["calibration"] = {"thrust_scale": cal["thrust_scale"],
+                              "torque_scale": cal["torque_scale"],
+                              "dynamic_correction_fit_rmse":
+                                  cal["dynamic_correction"]["fit_rmse"]}
+        res["tuned"] = tuned
         res["identified_on"] = train
+        res["modal_model"] = {k: modal.meta[k] for k in ("frequency_hz", "damping_ratio",
+                                                         "gain_m_per_N", "vaf_percent")}
         table[case] = res
-        f = res["fused"]
-        print(f"{case}: fused RMSE {f['wind_rmse_mps']:.3f} corr {f['wind_correlation']:.3f} "
-              f"lag {f['wind_lag_s']:+.2f} thrust {f['thrust_mean_abs_error_percent']:.2f} %; "
-              f"rls thrust {res['rls']['thrust_mean_abs_error_percent']:.2f} %", flush=True)
+        f = res["fused-dyn/cal"]
+        print(f"{case}: fused-dyn RMSE {f['wind_rmse_mps']:.3f} corr {f['wind_correlation']:.3f} "
+              f"lag {f['wind_lag_s']:+.2f} coh {f['coherence_low']:.2f}/"
+              f"{f['coherence_mid']:.2f} thrust {f['thrust_mean_abs_error_percent']:.2f} %",
+              flush=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(table, indent=1, default=float))
     print(f"wrote {out}")
-    keys = ("wind_rmse_mps", "wind_bias_mps", "wind_correlation", "wind_lag_s", "coherence_low",
-            "coherence_mid", "thrust_mean_abs_error_percent")
-    print("| record | method | " + " | ".join(keys) + " |")
-    print("|" + "---|" * (len(keys) + 2))
+    print("| record | method | " + " | ".join(KEYS) + " |")
+    print("|" + "---|" * (len(KEYS) + 2))
     for case, res in table.items():
-        for m in ("rls", "augmented", "fused", "rotor-ekf", "hub_anemometer",
-                  "true_thrust_uncalibrated", "true_thrust_calibrated"):
-            r = res.get(m, {})
-            vals = [f"{r[k]:.3f}" if k in r else "" for k in keys]
+        for m in ORDER:
+            r = res.get(m)
+            if r is None:
+                continue
+            vals = [f"{r[k]:.3f}" if k in r and np.isfinite(r[k]) else "" for k in KEYS]
             print(f"| {case} | {m} | " + " | ".join(vals) + " |")
-    _ = np
 
 
 if __name__ == "__main__":

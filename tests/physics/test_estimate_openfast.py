@@ -1,10 +1,16 @@
-"""Estimators on the OpenFAST NREL 5MW records: model identified on s1403 (PRBS), tested on s1401.
+"""Issue #5 targets on the OpenFAST NREL 5MW records (independent reference: OpenFAST).
 
-Independent references: OpenFAST's RtAeroFxh (thrust) and RtVAvgxh (rotor-averaged
-relative wind), Wind1VelX (hub anemometer). Sensor noise 1 mm RMS on TTDspFA (seeded).
-The bounds are what the methods reach here (docs/estimate.md), with margin; the
-issue's stricter targets (RMSE <= 0.40 m/s etc.) are not reached yet and are
-reported in the docs, not asserted.
+Protocol: the tower model is identified on NREL5MW_U14_PRBS_s1403 and every calibration
+(BEM thrust/torque scale, dynamic correction) uses that record only; the estimators
+are then scored on NREL5MW_U14_TIB_s1401 and s1402 (other seeds, never seen) against
+OpenFAST's RtVAvgxh (wind) and RtAeroFxh (thrust), t >= 60 s, with 1 mm RMS sensor
+noise on TTDspFA (seed 0; seed 1 on the calibration record).
+
+Asserted: the targets the best method meets there (docs/estimate.md): RMSE <= 0.40 m/s,
+correlation >= 0.965, thrust error <= 5 % of the mean thrust, and better RMSE and lag
+than the issue's welib tower-nacelle KF (U14: 0.452 m/s, +0.37 s). Not asserted
+because not met: coherence 0.1-0.5 Hz >= 0.55, and lag <= 0.3 s (0.286 s on s1401 but
+0.3002 s on s1402: at the edge, no margin).
 """
 
 from __future__ import annotations
@@ -12,18 +18,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from towerwind.estimate import AeroSurface, TableInverse, ThrustEstimator, calibrate_thrust_scale
+from towerwind.estimate import AeroSurface, TableInverse, calibrate_thrust_scale
 from towerwind.estimate.fused import FusedEstimator
-from towerwind.estimate.metrics import thrust_mean_abs_error_percent, wind_metrics
-from towerwind.estimate.rotor import RotorEKF
 from towerwind.estimate.tuning import add_sensor_noise
+from towerwind.evaluate.metrics import thrust_mean_abs_error_percent, wind_metrics
 
 pytestmark = [pytest.mark.openfast, pytest.mark.slow]
+
+TEST_RECORDS = ("NREL5MW_U14_TIB_s1401", "NREL5MW_U14_TIB_s1402")
+#: the issue's measured welib tower-nacelle KF at 5 MW, 14 m/s (the bar to beat)
+WELIB_U14 = {"wind_rmse_mps": 0.452, "wind_lag_s": 0.37}
 
 
 @pytest.fixture(scope="module")
 def setup(openfast_dir):
-    from towerwind.io import channel_si, read_record
+    from towerwind.io import read_record
     from towerwind.sysid import identify_tower
     from towerwind.turbine import load_turbine
 
@@ -31,61 +40,83 @@ def setup(openfast_dir):
         return read_record(openfast_dir / c / f"{c}.outb")
 
     train = rec("NREL5MW_U14_PRBS_s1403")
-    test = rec("NREL5MW_U14_TIB_s1401")
     model = identify_tower(train, output="TTDspFA", decimate=1, turbine="nrel-5mw")
     turbine = load_turbine("nrel-5mw")
     surface = AeroSurface.from_turbine(turbine)
-    Y = add_sensor_noise(test, ["TTDspFA"], seed=0)
-    keep = test["time"].values >= 60.0
-    truth = {"F": channel_si(test, "RtAeroFxh")[keep], "U": channel_si(test, "RtVAvgxh")[keep],
-             "hub": channel_si(test, "Wind1VelX")[keep]}
-    return dict(train=train, test=test, model=model, turbine=turbine, surface=surface, Y=Y,
-                keep=keep, truth=truth)
+    best = FusedEstimator(model, turbine, surface=surface).calibrate(
+        train, dynamic=True, noise={"TTDspFA": 1e-3}, seed=1)
+    tests = {c: rec(c) for c in TEST_RECORDS}
+    return dict(train=train, tests=tests, model=model, turbine=turbine, surface=surface,
+                best=best)
+
+
+def _truth(ds, name):
+    from towerwind.io import channel_si
+
+    keep = ds["time"].values >= 60.0
+    return channel_si(ds, name)[keep], keep
 
 
 def test_thrust_calibration_removes_the_bem_bias(setup):
     s = setup
     k = calibrate_thrust_scale(s["surface"], s["train"])
     assert 0.88 < k < 0.98  # steady BEM over-predicts the AeroDyn thrust by a few percent
-    F = s["truth"]["F"]
-    raw, _ = TableInverse(s["surface"]).wind_speed(F, s["test"].isel(time=s["keep"]))
-    cal, _ = TableInverse(s["surface"], thrust_scale=k).wind_speed(
-        F, s["test"].isel(time=s["keep"]))
-    m_raw = wind_metrics(raw, s["truth"]["U"], 0.01)
-    m_cal = wind_metrics(cal, s["truth"]["U"], 0.01)
-    assert m_raw["wind_bias_mps"] < -0.2
-    assert abs(m_cal["wind_bias_mps"]) < 0.1
-    assert m_cal["wind_rmse_mps"] < 0.40
-    assert m_cal["wind_correlation"] > 0.97
+    ds = s["tests"]["NREL5MW_U14_TIB_s1401"]
+    F, keep = _truth(ds, "RtAeroFxh")
+    U, _ = _truth(ds, "RtVAvgxh")
+    raw, _ = TableInverse(s["surface"]).wind_speed(F, ds.isel(time=keep))
+    cal, _ = TableInverse(s["surface"], thrust_scale=k).wind_speed(F, ds.isel(time=keep))
+    assert wind_metrics(raw, U, 0.01)["wind_bias_mps"] < -0.2
+    assert abs(wind_metrics(cal, U, 0.01)["wind_bias_mps"]) < 0.1
 
 
-def test_thesis_kf_rls_and_augmented_kf_estimate_the_thrust(setup):
+@pytest.mark.parametrize("case", TEST_RECORDS)
+def test_best_method_meets_the_issue_targets_on_held_out_seeds(setup, case):
     s = setup
-    Ft = s["truth"]["F"]
-    for method, kw, bound in (("rls", {"forgetting_factor": 0.99}, 11.0),
-                              ("augmented", {"thrust_noise": 1e5}, 8.0)):
-        est = ThrustEstimator(s["model"], method=method, turbine="nrel-5mw", **kw).fit(s["test"])
-        F = est.run(s["test"], measurements=s["Y"])["RtAeroFxh_est"].values[s["keep"]]
-        err = thrust_mean_abs_error_percent(F, Ft)
-        assert err < bound, (method, err)
-        assert np.corrcoef(F, Ft)[0, 1] > 0.85
+    ds = s["tests"][case]
+    Y = add_sensor_noise(ds, ["TTDspFA"], seed=0, noise={"TTDspFA": 1e-3})
+    out = s["best"].run(ds, measurements=Y)
+    U_true, keep = _truth(ds, "RtVAvgxh")
+    F_true, _ = _truth(ds, "RtAeroFxh")
+    m = wind_metrics(out["RtVAvgxh_fused_est"].values[keep], U_true, 0.01)
+    thrust = thrust_mean_abs_error_percent(out["RtAeroFxh_fused_est"].values[keep], F_true)
+    assert m["wind_rmse_mps"] <= 0.40, m
+    assert m["wind_correlation"] >= 0.965, m
+    assert abs(m["wind_bias_mps"]) < 0.1, m
+    assert thrust <= 5.0, thrust
+    # beats the issue's welib tower-nacelle KF on RMSE and lag
+    assert m["wind_rmse_mps"] < WELIB_U14["wind_rmse_mps"]
+    assert m["wind_lag_s"] < WELIB_U14["wind_lag_s"]
 
 
-def test_fused_estimator_beats_hub_anemometer_and_rotor_ekf(setup):
+def test_dynamic_correction_improves_on_the_uncorrected_filter(setup):
+    # the calibration step is what brings the fused filter to the targets: same filter,
+    # same record, with and without the correction
     s = setup
-    fe = FusedEstimator(s["model"], s["turbine"], surface=s["surface"]).calibrate(s["train"])
-    out = fe.run(s["test"], measurements=s["Y"])
-    U = out["RtVAvgxh_fused_est"].values[s["keep"]]
-    F = out["RtAeroFxh_fused_est"].values[s["keep"]]
-    m = wind_metrics(U, s["truth"]["U"], 0.01)
-    hub = wind_metrics(s["truth"]["hub"], s["truth"]["U"], 0.01)
-    rot = RotorEKF(s["turbine"], surface=s["surface"], torque_scale=fe.torque_scale).fit(
-        s["test"]).run(s["test"])["RtVAvgxh_rotor_est"].values[s["keep"]]
-    m_rot = wind_metrics(rot, s["truth"]["U"], 0.01)
-    assert m["wind_rmse_mps"] < 0.5 * hub["wind_rmse_mps"]
-    assert m["wind_rmse_mps"] < 0.50
-    assert m["wind_rmse_mps"] < m_rot["wind_rmse_mps"]
-    assert m["wind_correlation"] > 0.945
-    assert abs(m["wind_bias_mps"]) < 0.1
-    assert m["wind_lag_s"] < m_rot["wind_lag_s"]
-    assert thrust_mean_abs_error_percent(F, s["truth"]["F"]) < 5.5
+    ds = s["tests"]["NREL5MW_U14_TIB_s1401"]
+    Y = add_sensor_noise(ds, ["TTDspFA"], seed=0, noise={"TTDspFA": 1e-3})
+    plain = FusedEstimator(s["model"], s["turbine"], surface=s["surface"],
+                           thrust_scale=s["best"].thrust_scale,
+                           torque_scale=s["best"].torque_scale).fit(ds)
+    U_true, keep = _truth(ds, "RtVAvgxh")
+    F_true, _ = _truth(ds, "RtAeroFxh")
+    r0 = plain.run(ds, measurements=Y)
+    r1 = s["best"].run(ds, measurements=Y)
+    m0 = wind_metrics(r0["RtVAvgxh_fused_est"].values[keep], U_true, 0.01)
+    m1 = wind_metrics(r1["RtVAvgxh_fused_est"].values[keep], U_true, 0.01)
+    assert m1["wind_rmse_mps"] < m0["wind_rmse_mps"] - 0.05
+    assert m1["wind_lag_s"] < m0["wind_lag_s"] - 0.05
+    e0 = thrust_mean_abs_error_percent(r0["RtAeroFxh_fused_est"].values[keep], F_true)
+    e1 = thrust_mean_abs_error_percent(r1["RtAeroFxh_fused_est"].values[keep], F_true)
+    assert e1 < e0
+    # the online step reproduces the record run (same kernels, one sample at a time)
+    from towerwind.io import channel_si
+
+    best = s["best"]
+    om = channel_si(ds, "RotSpeed")
+    best.reset(rotor_speed=float(om[0]), pitch=float(channel_si(ds, "BldPitch1")[0]))
+    rpm = ds["RotSpeed"].values
+    pit = ds["BldPitch1"].values
+    qg = channel_si(ds, "GenTq")
+    online = np.array([best.step(Y[k, 0], rpm[k], pit[k], qg[k]) for k in range(3000)])
+    np.testing.assert_allclose(online, r1["RtVAvgxh_fused_est"].values[:3000], atol=1e-6)

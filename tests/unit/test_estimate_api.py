@@ -17,14 +17,6 @@ from towerwind.estimate import (
     TowerModel,
     UnobservableMeanWarning,
 )
-from towerwind.estimate.metrics import (
-    band_coherence,
-    bias,
-    correlation,
-    lag_seconds,
-    rmse,
-    thrust_mean_abs_error_percent,
-)
 from towerwind.exceptions import ConfigurationError, ModelError, NotOperatingError
 
 
@@ -202,22 +194,6 @@ def test_step_with_inverse_returns_wind():
     om = 12.0 * np.pi / 30
     F_back = surf.thrust(e.wind, om, 5.0)
     assert F_back == pytest.approx(e.thrust, rel=2e-3)
-
-
-def test_metrics_on_analytic_signals():
-    dt = 0.1
-    t = np.arange(0, 2000, dt)
-    rng = np.random.default_rng(0)
-    x = np.convolve(rng.normal(size=t.size + 200), np.ones(20) / 20, mode="same")[:t.size]
-    y = np.roll(x, 5)  # y lags x by 0.5 s
-    assert lag_seconds(y, x, dt) == pytest.approx(0.5, abs=0.05)
-    assert lag_seconds(x, y, dt) == pytest.approx(-0.5, abs=0.05)
-    assert rmse(x + 1.0, x) == pytest.approx(1.0)
-    assert bias(x - 0.3, x) == pytest.approx(-0.3)
-    assert correlation(2 * x + 1, x) == pytest.approx(1.0)
-    assert thrust_mean_abs_error_percent([110.0, 90.0], [100.0, 100.0]) == pytest.approx(10.0)
-    assert band_coherence(x, x, dt, (0.02, 0.1)) == pytest.approx(1.0)
-    assert band_coherence(rng.normal(size=t.size), x, dt, (0.02, 0.1)) < 0.2
 
 
 def test_no_warnings_from_a_plain_fit():

@@ -16,8 +16,10 @@ def register(app: typer.Typer) -> None:
         measurement: str = typer.Option(None, "--measurement",
                                         help="TTDspFA | YawBrTAxp | TwrBsMyt (must be the "
                                              "model's output; default: the model's)"),
-        method: list[str] = typer.Option(["fused"], "--method",
-                                         help="rls | augmented | rotor-ekf | fused (repeatable)"),
+        method: list[str] = typer.Option(None, "--method",
+                                         help="rls | augmented | rotor-ekf | fused | fused-dyn "
+                                              "(repeatable; default: fused-dyn, the best, "
+                                              "with --calibration-record, else fused)"),
         t_min: float = typer.Option(60.0, "--t-min", help="Start of the scored window (s)"),
         noise_deflection: float = typer.Option(0.001, "--noise-deflection",
                                                help="TTDspFA sensor noise added (m RMS)"),
@@ -29,7 +31,8 @@ def register(app: typer.Typer) -> None:
         calibration_record: Path = typer.Option(
             None, "--calibration-record",
             help="Record with known RtAeroFxh/RtAeroMxh and RtVAvgxh (or lidar) to calibrate "
-                 "the BEM thrust/torque scale; default: uncalibrated"),
+                 "the BEM thrust/torque scale and (with --model) the dynamic correction of "
+                 "fused-dyn; default: uncalibrated"),
         out: Path = typer.Option(..., "--out", help="Output .nc or .parquet"),
         json_: bool = typer.Option(False, "--json", help="Print metrics as JSON"),
     ) -> None:
@@ -49,10 +52,15 @@ def register(app: typer.Typer) -> None:
             raise ConfigurationError(f"--measurement {measurement} but the model {model} has "
                                      f"output(s) {list(tm.output_names)}")
         surf = AeroSurface.from_turbine(t)
+        noise = {"TTDspFA": noise_deflection, "YawBrTAxp": noise_accel, "TwrBsMyt": noise_moment}
         cal = None
         if calibration_record is not None:
-            cal = calibrate(surf, read_record(calibration_record), turbine=t)
-        noise = {"TTDspFA": noise_deflection, "YawBrTAxp": noise_accel, "TwrBsMyt": noise_moment}
+            cal = calibrate(surf, read_record(calibration_record), turbine=t, model=tm,
+                            noise=noise, seed=seed + 1)
+        if not method:
+            method = ["fused-dyn" if cal is not None and tm is not None else "fused"]
+        if "fused-dyn" in method and (cal is None or tm is None):
+            raise ConfigurationError("--method fused-dyn needs --model and --calibration-record")
         methods = tuple(method)
         run = tuple(dict.fromkeys(methods + ("rotor-ekf",)))
         est = estimate_record(ds, turbine=t, model=tm, methods=run, surface=surf,

@@ -6,6 +6,7 @@ inverse aerodynamics thrust -> rotor-effective wind, rotor-based and fused estim
 
 from __future__ import annotations
 
+from towerwind.estimate.correction import DynamicCorrection
 from towerwind.estimate.inverse_aero import (
     AeroSurface,
     ExactInverse,
@@ -20,6 +21,7 @@ from towerwind.estimate.tower import MEASUREMENT_CHANNELS, TowerModel, default_m
 
 __all__ = [
     "DEFAULTS",
+    "DynamicCorrection",
     "MEASUREMENT_CHANNELS",
     "AeroSurface",
     "Estimate",

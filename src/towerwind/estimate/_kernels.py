@@ -732,18 +732,73 @@ def rotor_ekf_run(const, work, om, pit, qgen, U_out, om_out):
 # in scaled thrust units). Measurements: rotor speed and the p tower outputs.
 # const: [dt, n, p, qom, qU, qb, rom, u_off, u_scale, A(n*n), B(n), C(p*n), D(p),
 #         Qx(n*n), Ry(p*p), aero block...]
-# work: [s(N), P(N*N), count, F_last]  with N = n + 3
+# work: [s(N), P(N*N), count, F_last, scratch]  with N = n + 3; the scratch holds
+# every temporary of a step, so a step allocates nothing.
+
+
+@njit(cache=True)
+def _fused_scratch(n, p):
+    N = n + 3
+    nm = p + 1
+    return nm * N + 3 * nm + 5 * nm * nm + 2 * N * nm + 2 * N * N + n
 
 
 @njit(cache=True)
 def fused_sizes(n, p, naero):
     nconst = 9 + n * n + n + p * n + p + n * n + p * p + naero
     N = n + 3
-    return nconst, N + N * N + 2
+    return nconst, N + N * N + 2 + _fused_scratch(n, p)
+
+
+@njit(cache=True)
+def _inv_ws(S, out, a, m):
+    """Invert the leading m x m block of S into ``out`` using workspace ``a`` (no alloc)."""
+    if m == 1:
+        out[0, 0] = 1.0 / S[0, 0]
+        return
+    for i in range(m):
+        for j in range(m):
+            a[i, j] = S[i, j]
+            out[i, j] = 1.0 if i == j else 0.0
+    for c in range(m):
+        piv = c
+        big = abs(a[c, c])
+        for r in range(c + 1, m):
+            if abs(a[r, c]) > big:
+                big = abs(a[r, c])
+                piv = r
+        if piv != c:
+            for j in range(m):
+                t = a[c, j]
+                a[c, j] = a[piv, j]
+                a[piv, j] = t
+                t = out[c, j]
+                out[c, j] = out[piv, j]
+                out[piv, j] = t
+        d = 1.0 / a[c, c]
+        for j in range(m):
+            a[c, j] *= d
+            out[c, j] *= d
+        for r in range(m):
+            if r != c:
+                f = a[r, c]
+                if f != 0.0:
+                    for j in range(m):
+                        a[r, j] -= f * a[c, j]
+                        out[r, j] -= f * out[c, j]
+
+
+@njit(cache=True)
+def _kph(K, PHt, i, j, nk):
+    acc = 0.0
+    for q in range(nk):
+        acc += K[i, q] * PHt[j, q]
+    return acc
 
 
 @njit(cache=True)
 def fused_step(const, work, om_meas, y, pit, qgen):
+    """One EKF step (update with the sample, then predict); returns the wind U (m/s)."""
     dt = const[0]
     n = int(const[1])
     p = int(const[2])
@@ -771,8 +826,35 @@ def fused_step(const, work, om_meas, y, pit, qgen):
     Ng = ab[3]
     eta = ab[4]
     N = n + 3
+    nm = p + 1
     s = work[0:N]
     P = work[N:N + N * N].reshape((N, N))
+    # scratch views
+    w = N + N * N + 2
+    H = work[w:w + nm * N].reshape((nm, N))
+    w += nm * N
+    ym = work[w:w + nm]  # row index into Rm of each kept measurement
+    w += 2 * nm
+    e = work[w:w + nm]
+    w += nm
+    Rm = work[w:w + nm * nm].reshape((nm, nm))
+    w += nm * nm
+    Rk = work[w:w + nm * nm].reshape((nm, nm))
+    w += nm * nm
+    S = work[w:w + nm * nm].reshape((nm, nm))
+    w += nm * nm
+    Si = work[w:w + nm * nm].reshape((nm, nm))
+    w += nm * nm
+    Wa = work[w:w + nm * nm].reshape((nm, nm))
+    w += nm * nm
+    PHt = work[w:w + N * nm].reshape((N, nm))
+    w += N * nm
+    K = work[w:w + N * nm].reshape((N, nm))
+    w += N * nm
+    w += N * N  # (spare)
+    T1 = work[w:w + N * N].reshape((N, N))
+    w += N * N
+    xt = work[w:w + n]
     iU = n + 1
     ib = n + 2
     om = s[0]
@@ -780,60 +862,78 @@ def fused_step(const, work, om_meas, y, pit, qgen):
     b = s[ib]
     F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = _aero(ab, U, om, pit)
     Fs = (F - u_off) / u_sc + b  # scaled thrust input of the tower model
-    # measurement update first (state is the prediction x_{k|k-1})
-    nm = p + 1
-    Hm = np.zeros((nm, N))
-    ym = np.empty(nm)
-    yp = np.empty(nm)
-    Rm = np.zeros((nm, nm))
-    ym[0] = om_meas
-    yp[0] = om
-    Hm[0, 0] = 1.0
-    Rm[0, 0] = rom
+    # measurement update first (state is the prediction x_{k|k-1}); rows of missing
+    # measurements are dropped (the kept rows are compacted to the top)
+    for i in range(nm):
+        for j in range(N):
+            H[i, j] = 0.0
+    r = 0
+    if math.isfinite(om_meas):
+        H[r, 0] = 1.0
+        e[r] = om_meas - om
+        ym[r] = 0.0  # row index 0 of Rm
+        r += 1
     for i in range(p):
-        ym[1 + i] = y[i]
+        if not math.isfinite(y[i]):
+            continue
         acc = D[i] * Fs
         for j in range(n):
             acc += C[i, j] * s[1 + j]
-            Hm[1 + i, 1 + j] = C[i, j]
-        yp[1 + i] = acc
-        Hm[1 + i, 0] = D[i] * dF_dom / u_sc
-        Hm[1 + i, iU] = D[i] * dF_dU / u_sc
-        Hm[1 + i, ib] = D[i]
-        for j in range(p):
-            Rm[1 + i, 1 + j] = Ry[i, j]
-    # drop the rows of missing measurements
-    keep = np.zeros(nm, dtype=np.bool_)
-    nk = 0
-    for i in range(nm):
-        if math.isfinite(ym[i]):
-            keep[i] = True
-            nk += 1
+            H[r, 1 + j] = C[i, j]
+        H[r, 0] = D[i] * dF_dom / u_sc
+        H[r, iU] = D[i] * dF_dU / u_sc
+        H[r, ib] = D[i]
+        e[r] = y[i] - acc
+        ym[r] = 1.0 + i  # row index of Rm
+        r += 1
+    nk = r
     if nk < nm:
         work[N + N * N] += 1.0
     if nk > 0:
-        H = np.empty((nk, N))
-        e = np.empty(nk)
-        Rk = np.empty((nk, nk))
-        r = 0
         for i in range(nm):
-            if keep[i]:
-                H[r] = Hm[i]
-                e[r] = ym[i] - yp[i]
-                c = 0
-                for j in range(nm):
-                    if keep[j]:
-                        Rk[r, c] = Rm[i, j]
-                        c += 1
-                r += 1
-        PHt = P @ H.T
-        S = H @ PHt + Rk
-        Si = np.empty((nk, nk))
-        _inv_small(S, Si)
-        K = PHt @ Si
-        s[:] = s + K @ e
-        IKH = np.eye(N) - K @ H
-        P[:, :] = IKH @ P @ IKH.T + K @ Rk @ K.T
+            for j in range(nm):
+                Rm[i, j] = 0.0
+        Rm[0, 0] = rom
+        for i in range(p):
+            for j in range(p):
+                Rm[1 + i, 1 + j] = Ry[i, j]
+        for i in range(nk):
+            for j in range(nk):
+                Rk[i, j] = Rm[int(ym[i]), int(ym[j])]
+        # PHt = P H^T, S = H PHt + Rk
+        for i in range(N):
+            for j in range(nk):
+                acc = 0.0
+                for q in range(N):
+                    acc += P[i, q] * H[j, q]
+                PHt[i, j] = acc
+        for i in range(nk):
+            for j in range(nk):
+                acc = Rk[i, j]
+                for q in range(N):
+                    acc += H[i, q] * PHt[q, j]
+                S[i, j] = acc
+        _inv_ws(S, Si, Wa, nk)
+        for i in range(N):
+            for j in range(nk):
+                acc = 0.0
+                for q in range(nk):
+                    acc += PHt[i, q] * Si[q, j]
+                K[i, j] = acc
+        for i in range(N):
+            acc = 0.0
+            for j in range(nk):
+                acc += K[i, j] * e[j]
+            s[i] += acc
+        # P = P - K (P H^T)^T (= the Joseph form for the optimal gain), kept symmetric
+        for i in range(N):
+            for j in range(i, N):
+                acc = 0.0
+                for q in range(nk):
+                    acc += K[i, q] * PHt[j, q]
+                v = 0.5 * (P[i, j] + P[j, i]) - 0.5 * (acc + _kph(K, PHt, j, i, nk))
+                P[i, j] = v
+                P[j, i] = v
     om = s[0]
     U = s[iU]
     b = s[ib]
@@ -843,28 +943,51 @@ def fused_step(const, work, om_meas, y, pit, qgen):
     F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = _aero(ab, U, om, pit)
     Fs = (F - u_off) / u_sc + b
     work[N + N * N + 1] = u_off + u_sc * Fs
-    # prediction
-    Aj = np.eye(N)
-    Aj[0, 0] = 1.0 + dt * dQ_dom / J
-    Aj[0, iU] = dt * dQ_dU / J
+    # prediction: P = Aj P Aj^T + Qf with the structured Jacobian
+    #   Aj = [[a00, 0, a0U, 0], [bw, A, bU, B], [0, 0, 1, 0], [0, 0, 0, 1]]
+    a00 = 1.0 + dt * dQ_dom / J
+    a0U = dt * dQ_dU / J
     for i in range(n):
+        xt[i] = B[i] * dF_dom / u_sc  # bw
+    for j in range(N):  # T1 = Aj P
+        T1[0, j] = a00 * P[0, j] + a0U * P[iU, j]
+        for i in range(n):
+            acc = xt[i] * P[0, j] + B[i] * (dF_dU / u_sc * P[iU, j] + P[ib, j])
+            for q in range(n):
+                acc += A[i, q] * P[1 + q, j]
+            T1[1 + i, j] = acc
+        T1[iU, j] = P[iU, j]
+        T1[ib, j] = P[ib, j]
+    for i in range(N):  # P = T1 Aj^T + Qf (symmetric: upper triangle, mirrored)
+        for j in range(i, N):
+            if j == 0:
+                acc = a00 * T1[i, 0] + a0U * T1[i, iU]
+            elif j <= n:
+                r = j - 1
+                acc = xt[r] * T1[i, 0] + B[r] * (dF_dU / u_sc * T1[i, iU] + T1[i, ib])
+                for q in range(n):
+                    acc += A[r, q] * T1[i, 1 + q]
+            else:
+                acc = T1[i, j]
+            if i == 0 and j == 0:
+                acc += qom
+            elif i == iU and j == iU:
+                acc += qU
+            elif i == ib and j == ib:
+                acc += qb
+            elif 1 <= i <= n and 1 <= j <= n:
+                acc += Qx[i - 1, j - 1]
+            P[i, j] = acc
+            P[j, i] = acc
+    # state prediction (after the covariance: xt is reused)
+    for i in range(n):
+        acc = B[i] * Fs
         for j in range(n):
-            Aj[1 + i, 1 + j] = A[i, j]
-        Aj[1 + i, 0] = B[i] * dF_dom / u_sc
-        Aj[1 + i, iU] = B[i] * dF_dU / u_sc
-        Aj[1 + i, ib] = B[i]
-    xt = A @ s[1:1 + n] + B * Fs
+            acc += A[i, j] * s[1 + j]
+        xt[i] = acc
     s[0] = om + dt * (Qa - Ng * qgen / eta) / J
     for i in range(n):
         s[1 + i] = xt[i]
-    Qf = np.zeros((N, N))
-    Qf[0, 0] = qom
-    for i in range(n):
-        for j in range(n):
-            Qf[1 + i, 1 + j] = Qx[i, j]
-    Qf[iU, iU] = qU
-    Qf[ib, ib] = qb
-    P[:, :] = Aj @ P @ Aj.T + Qf
     return U
 
 
@@ -877,3 +1000,60 @@ def fused_run(const, work, om, Y, pit, qgen, U_out, F_out, flag_out):
         U_out[k] = fused_step(const, work, om[k], Y[k], pit[k], qgen[k])
         F_out[k] = work[N + N * N + 1]
         flag_out[k] = 1 if work[N + N * N] > before else 0
+
+
+# ---------------------------------------------------------------------------
+# Calibrated dynamic correction (mean-preserving causal filter of increments)
+# ---------------------------------------------------------------------------
+#
+# y_k = base_k + sum_i sum_j c[i, j] (x_i[k] - x_i[k - L_j])
+# const: [m, nt, L (nt), c (m*nt)]; work: [pos, filled, ring (m * (Lmax + 1))]
+# Before a signal has Lmax samples of history the missing past is the first sample.
+
+
+@njit(cache=True)
+def correction_sizes(m, lags_max):
+    return 2 + m * (lags_max + 1)
+
+
+@njit(cache=True)
+def correction_step(const, work, base, x):
+    m = int(const[0])
+    nt = int(const[1])
+    lmax = 0
+    for j in range(nt):
+        if const[2 + j] > lmax:
+            lmax = int(const[2 + j])
+    H = lmax + 1
+    pos = int(work[0])
+    if work[1] == 0.0:  # first sample: fill the history with it
+        for i in range(m):
+            for q in range(H):
+                work[2 + i * H + q] = x[i]
+        work[1] = 1.0
+    for i in range(m):
+        work[2 + i * H + pos] = x[i]
+    out = base
+    oc = 2 + nt
+    for i in range(m):
+        xi = x[i]
+        if not math.isfinite(xi):
+            continue
+        for j in range(nt):
+            q = pos - int(const[2 + j])
+            if q < 0:
+                q += H
+            past = work[2 + i * H + q]
+            if math.isfinite(past):
+                out += const[oc + i * nt + j] * (xi - past)
+    pos += 1
+    if pos >= H:
+        pos = 0
+    work[0] = pos
+    return out
+
+
+@njit(cache=True)
+def correction_run(const, work, base, X, out):
+    for k in range(base.shape[0]):
+        out[k] = correction_step(const, work, base[k], X[k])

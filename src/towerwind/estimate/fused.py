@@ -15,6 +15,12 @@ The rotor-speed equation anchors the mean and the low frequencies; the tower
 channel, seen through the tower dynamics, supplies the fast part of the thrust and so
 of U. With an accelerometer alone the rotor side provides the mean that the tower
 cannot.
+
+Calibrated variant (the default best method, ``"fused-dyn"`` in the pipeline): with a
+:class:`~towerwind.estimate.correction.DynamicCorrection` fitted on a calibration record
+(:meth:`FusedEstimator.calibrate` with ``dynamic=True``) the wind output is corrected by
+a mean-preserving causal filter of the increments of (U, Omega, beta), and the thrust
+output is the calibrated BEM thrust at the corrected wind, k_T F_BEM(U_c, Omega, beta).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 from towerwind.estimate import _kernels as kn
+from towerwind.estimate.correction import DynamicCorrection
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import aero_block, generator_torque_lss
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
@@ -61,6 +68,10 @@ class FusedEstimator:
     measurement_noise : float or sequence (SI), optional
         Tower sensor noise (default per channel).
     air_density : float (kg/m^3), optional
+    correction : DynamicCorrection or dict, optional
+        Fitted dynamic correction of the wind output (inputs: estimate, rotor speed,
+        pitch), or its :meth:`DynamicCorrection.to_dict` form; set by
+        :meth:`calibrate` with ``dynamic=True``.
     """
 
     def __init__(self, model: Any = None, turbine: Any = None, *,
@@ -69,7 +80,8 @@ class FusedEstimator:
                  bias_noise: float | None = None, rotor_speed_noise: float | None = None,
                  rotor_process_noise: float | None = None,
                  process_noise_scale: float | None = None, measurement_noise: Any = None,
-                 air_density: float | None = None, **kwargs: Any) -> None:
+                 air_density: float | None = None, correction: Any = None,
+                 **kwargs: Any) -> None:
         if kwargs:
             raise TypeError(f"FusedEstimator() got unrecognized keyword argument(s): "
                             f"{', '.join(sorted(kwargs))}")
@@ -85,6 +97,7 @@ class FusedEstimator:
         self.process_noise_scale = process_noise_scale
         self.measurement_noise = measurement_noise
         self.air_density = air_density
+        self.correction = correction
 
     @classmethod
     def from_model(cls, path_or_model: Any, turbine: Any, **kwargs: Any) -> FusedEstimator:
@@ -96,12 +109,38 @@ class FusedEstimator:
         return FUSED_DEFAULTS[name] if v is None else float(v)
 
     def calibrate(self, ds: xr.Dataset, *, wind_channel: str = "RtVAvgxh",
-                  t_min: float = 60.0) -> FusedEstimator:
-        """Fit thrust and torque scale factors of the BEM surface on a training record.
+                  t_min: float = 60.0, dynamic: bool = False,
+                  noise: dict[str, float] | None = None, seed: int = 1) -> FusedEstimator:
+        """Calibrate on a training record with a known rotor-averaged wind.
 
-        Least squares of ``RtAeroFxh`` and ``RtAeroMxh`` against the BEM loads at the
-        record's reference wind (simulation or lidar), rotor speed and pitch. Sets
-        ``thrust_scale`` and ``torque_scale`` and refits; returns self.
+        1. Thrust and torque scale factors of the BEM surface: least squares of
+           ``RtAeroFxh`` and ``RtAeroMxh`` against the BEM loads at the record's
+           reference wind (simulation or lidar), rotor speed and pitch.
+        2. With ``dynamic=True`` also the :class:`DynamicCorrection`: the calibrated
+           filter is run over the record (tower channels with seeded sensor noise,
+           default per channel: 1 mm, 0.08 m/s^2, 100 kN m) and the correction of its
+           wind is fitted by least squares to ``wind_channel`` (t >= ``t_min``).
+
+        Parameters
+        ----------
+        ds : xarray.Dataset
+            Training record (``RtAeroFxh``, ``RtAeroMxh``, the wind reference, the
+            tower channel(s), ``RotSpeed``, ``BldPitch1``, ``GenTq``).
+        wind_channel : str
+            Reference rotor-averaged wind (m/s).
+        t_min : float (s)
+            Start-up samples before it are not used.
+        dynamic : bool
+            Also fit the dynamic correction.
+        noise : dict, optional
+            Sensor noise sigma (SI) per tower channel added for step 2.
+        seed : int
+            Seed of that noise.
+
+        Returns
+        -------
+        FusedEstimator
+            self, refitted.
         """
         from towerwind.estimate.inverse_aero import calibrate_thrust_scale
         from towerwind.io import channel_si, require_channels
@@ -121,7 +160,19 @@ class FusedEstimator:
         Qb = surf.torque(U, om, b, air_density=self.air_density)
         ok = np.isfinite(Qb) & np.isfinite(Q) & (om > 1e-3)
         self.torque_scale = float(np.dot(Qb[ok], Q[ok]) / np.dot(Qb[ok], Qb[ok]))
-        return self.fit()
+        self.correction = None
+        self.fit()
+        if dynamic:
+            from towerwind.estimate.tuning import add_sensor_noise
+
+            Y = add_sensor_noise(ds, list(self.model_.output_names), seed=seed, noise=noise)
+            raw = self.run(ds, measurements=Y, prefix="_cal")["RtVAvgxh_cal_est"].values
+            X = np.column_stack([raw, channel_si(ds, "RotSpeed"), channel_si(ds, "BldPitch1")])
+            dt = float(np.median(np.diff(ds["time"].values)))
+            self.correction = DynamicCorrection().fit(
+                raw, X, channel_si(ds, wind_channel), dt, mask=ds["time"].values >= t_min)
+            self.fit()
+        return self
 
     def fit(self, ds: xr.Dataset | None = None) -> FusedEstimator:
         """Build the filter; with ``ds`` check the sample rate. Returns self."""
@@ -160,6 +211,22 @@ class FusedEstimator:
         self._nwork = nwork
         self._ab = ab
         self._ybuf = np.zeros(p)
+        self._scalar = p == 1
+        self._y0 = float(m.output_offset[0])
+        self._yinv = 1.0 / float(m.output_scale[0])
+        corr = self.correction
+        if isinstance(corr, dict):
+            corr = DynamicCorrection.from_dict(corr)
+        if corr is not None:
+            if not isinstance(corr, DynamicCorrection):
+                raise ConfigurationError(f"correction must be a DynamicCorrection or its dict, "
+                                         f"got {type(corr).__name__}")
+            corr.check_dt(dt, source="tower model")
+            if len(tuple(corr.inputs)) != 3:
+                raise ConfigurationError(f"correction inputs {tuple(corr.inputs)!r}: the fused "
+                                         "estimator supplies (wind, RotSpeed, BldPitch1)")
+        self.correction_ = corr
+        self._xc = np.zeros(3)
         if ds is not None:
             self._check(ds)
         self.reset()
@@ -196,6 +263,8 @@ class FusedEstimator:
         P[n + 2, n + 2] = 0.01
         w[N:N + N * N] = P.ravel()
         self._work = w
+        if self.correction_ is not None:
+            self.correction_.reset()
 
     def step(self, measurement: Any, rotor_speed_rpm: float, pitch_deg: float,
              generator_torque: float) -> float:
@@ -218,15 +287,31 @@ class FusedEstimator:
         if not rotor_speed_rpm > 0:
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
                                     "needs an operating rotor (> 0 rpm)")
-        m = self.model_
         yb = self._ybuf
-        yb[:] = (np.atleast_1d(np.asarray(measurement, float)) - m.output_offset) / m.output_scale
-        return kn.fused_step(self._const, self._work, rotor_speed_rpm * math.pi / 30, yb,
-                             math.radians(pitch_deg), float(generator_torque))
+        if self._scalar and isinstance(measurement, float | int):
+            yb[0] = (measurement - self._y0) * self._yinv  # fast path: no array creation
+        else:
+            m = self.model_
+            yb[:] = ((np.atleast_1d(np.asarray(measurement, float)) - m.output_offset)
+                     / m.output_scale)
+        om = rotor_speed_rpm * math.pi / 30
+        pit = math.radians(pitch_deg)
+        U = kn.fused_step(self._const, self._work, om, yb, pit, float(generator_torque))
+        if self.correction_ is None:
+            return U
+        xc = self._xc
+        xc[0] = U
+        xc[1] = om
+        xc[2] = pit
+        return kn.correction_step(self.correction_._const, self.correction_._work, U, xc)
 
     def run(self, ds: xr.Dataset, *, measurements: np.ndarray | None = None,
             rotor_speed: np.ndarray | None = None, prefix: str = "_fused") -> xr.Dataset:
-        """Whole record; returns ``RtVAvgxh{prefix}_est`` (m/s), ``RtAeroFxh{prefix}_est`` (N)."""
+        """Whole record; returns ``RtVAvgxh{prefix}_est`` (m/s), ``RtAeroFxh{prefix}_est`` (N).
+
+        With a dynamic correction the wind is the corrected one and the thrust the
+        calibrated BEM thrust at it (see the module docstring).
+        """
         from towerwind.io import channel_si
 
         if not hasattr(self, "_const"):
@@ -255,10 +340,17 @@ class FusedEstimator:
         kn.fused_run(self._const, self._work, np.ascontiguousarray(om), Ys,
                      np.ascontiguousarray(pit), np.ascontiguousarray(qg), U, F, fl)
         notop = ~(om > 1e-3)
+        long_name = "fused rotor+tower wind"
+        if self.correction_ is not None:
+            U = self.correction_.predict(U, np.column_stack([U, om, pit]))
+            # thrust: calibrated BEM at the corrected wind
+            Q = np.empty(T)
+            kn.aero_loads_run(self._ab, np.ascontiguousarray(U), np.ascontiguousarray(om),
+                              np.ascontiguousarray(pit), F, Q)
+            long_name += ", dynamically corrected"
         U[notop] = np.nan
         out = xr.Dataset(coords={"time": ds["time"].values})
-        out[f"RtVAvgxh{prefix}_est"] = ("time", U, {"units": "m/s",
-                                                    "long_name": "fused rotor+tower wind"})
+        out[f"RtVAvgxh{prefix}_est"] = ("time", U, {"units": "m/s", "long_name": long_name})
         out[f"RtAeroFxh{prefix}_est"] = ("time", F, {"units": "N",
                                                      "long_name": "fused thrust"})
         out[f"dropout{prefix}"] = ("time", fl.astype(bool))

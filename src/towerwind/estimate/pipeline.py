@@ -13,30 +13,71 @@ import xarray as xr
 
 from towerwind.estimate.fused import FusedEstimator
 from towerwind.estimate.inverse_aero import AeroSurface, TableInverse
-from towerwind.estimate.metrics import thrust_mean_abs_error_percent, wind_metrics
 from towerwind.estimate.rotor import RotorEKF
 from towerwind.estimate.thrust import ThrustEstimator
 from towerwind.estimate.tower import TowerModel
 from towerwind.estimate.tuning import add_sensor_noise
+from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
 from towerwind.exceptions import ConfigurationError, InputDataError
 
-__all__ = ["METHODS", "Calibration", "calibrate", "estimate_record", "score"]
+__all__ = ["BEST_METHOD", "METHODS", "Calibration", "calibrate", "estimate_record", "score"]
 
-METHODS = ("rls", "augmented", "rotor-ekf", "fused")
+METHODS = ("rls", "augmented", "rotor-ekf", "fused", "fused-dyn")
+#: The best method (needs a calibration with ``dynamic_correction``).
+BEST_METHOD = "fused-dyn"
 
 
 class Calibration(dict):
-    """``{"thrust_scale": k_T, "torque_scale": k_Q}`` fitted on a training record."""
+    """``{"thrust_scale": k_T, "torque_scale": k_Q[, "dynamic_correction": {...}]}``.
+
+    Fitted on a training record; ``dynamic_correction`` is the
+    :meth:`~towerwind.estimate.correction.DynamicCorrection.to_dict` form (JSON-able).
+    """
 
 
 def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVAvgxh",
-              t_min: float = 60.0, turbine: Any = None) -> Calibration:
-    """Thrust and torque scale factors of the BEM surface on a training record."""
-    fe = FusedEstimator(None, turbine, surface=surface)
-    fe.model = TowerModel(A=[[0.5]], B=[[1.0]], C=[[1.0]], D=[[0.0]], dt=1.0,
-                          output_names=("TTDspFA",))
-    fe.calibrate(ds, wind_channel=wind_channel, t_min=t_min)
-    return Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale)
+              t_min: float = 60.0, turbine: Any = None, model: Any = None,
+              noise: dict[str, float] | None = None, seed: int = 1,
+              fused_kwargs: dict | None = None) -> Calibration:
+    """Calibrate the BEM surface (and, with a tower model, the dynamic correction).
+
+    Parameters
+    ----------
+    surface : AeroSurface
+    ds : xarray.Dataset
+        Training record with a known rotor-averaged wind (``wind_channel``), the
+        aerodynamic thrust and torque, and the operating channels.
+    wind_channel : str
+        Reference wind (m/s): ``RtVAvgxh`` in simulation, a lidar rotor average otherwise.
+    t_min : float (s)
+        Start-up samples discarded.
+    turbine : Turbine or str
+    model : TowerModel, StateSpaceModel or path, optional
+        When given, the fused filter with this model is run over ``ds`` (with seeded
+        sensor noise) and its :class:`DynamicCorrection` is fitted.
+    noise : dict, optional
+        Sensor noise sigma per tower channel (SI); default per channel.
+    seed : int
+        Seed of that noise (default 1, different from the evaluation default 0).
+    fused_kwargs : dict, optional
+        Tuning of the fused filter (must match the one used in :func:`estimate_record`).
+
+    Returns
+    -------
+    Calibration
+    """
+    if model is None:
+        fe = FusedEstimator(None, turbine, surface=surface)
+        fe.model = TowerModel(A=[[0.5]], B=[[1.0]], C=[[1.0]], D=[[0.0]], dt=1.0,
+                              output_names=("TTDspFA",))
+        fe.calibrate(ds, wind_channel=wind_channel, t_min=t_min)
+        return Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale)
+    fe = FusedEstimator(TowerModel.load(model), turbine, surface=surface,
+                        **(fused_kwargs or {}))
+    fe.calibrate(ds, wind_channel=wind_channel, t_min=t_min, dynamic=True, noise=noise,
+                 seed=seed)
+    return Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale,
+                       dynamic_correction=fe.correction.to_dict())
 
 
 def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
@@ -61,8 +102,7 @@ def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
         elif name.startswith("RtAeroFxh"):
             key = name[len("RtAeroFxh"):-4].lstrip("_") or "estimate"
             if Ft is not None:
-                res.setdefault(key, {})["thrust_mean_abs_error_percent"] = \
-                    thrust_mean_abs_error_percent(out[name].values[keep], Ft[keep])
+                res.setdefault(key, {}).update(thrust_metrics(out[name].values[keep], Ft[keep]))
     if Ut is not None and "Wind1VelX" in ds:
         res["hub_anemometer"] = wind_metrics(channel_si(ds, "Wind1VelX")[keep], Ut[keep], dt)
     for k, v in out.attrs.items():
@@ -93,6 +133,7 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
         Default: BEM surface of the turbine.
     calibration : dict, optional
         ``thrust_scale``/``torque_scale`` (see :func:`calibrate`); default 1 (none).
+        Method ``fused-dyn`` needs its ``dynamic_correction``.
     noise : dict, optional
         Sensor noise sigma per tower channel (SI) added before estimation.
     seed : int
@@ -120,7 +161,11 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     inv = TableInverse(surf, thrust_scale=kT)
     tm = None
     Y = None
-    if any(m in methods for m in ("rls", "augmented", "fused")):
+    if "fused-dyn" in methods and "dynamic_correction" not in cal:
+        raise ConfigurationError("method 'fused-dyn' needs a calibration with a dynamic "
+                                 "correction: calibrate(..., model=...) on a training record "
+                                 "(CLI: --calibration-record)")
+    if any(m in methods for m in ("rls", "augmented", "fused", "fused-dyn")):
         if model is None:
             raise ConfigurationError(f"methods {methods} need a tower model (--model)")
         tm = TowerModel.load(model)
@@ -157,11 +202,12 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                                                                        prefix="_rotor-ekf")
             out["RtVAvgxh_rotor-ekf_est"] = r["RtVAvgxh_rotor-ekf_est"]
         else:
+            corr = cal.get("dynamic_correction") if meth == "fused-dyn" else None
             fe = FusedEstimator(tm, t, surface=surf, thrust_scale=kT, torque_scale=kQ,
-                                **(fused_kwargs or {})).fit(ds)
-            r = fe.run(ds, measurements=Y, rotor_speed=om, prefix="_fused")
-            for v in ("RtVAvgxh_fused_est", "RtAeroFxh_fused_est", "dropout_fused"):
-                out[v] = r[v]
+                                correction=corr, **(fused_kwargs or {})).fit(ds)
+            r = fe.run(ds, measurements=Y, rotor_speed=om, prefix=f"_{meth}")
+            for name in (f"RtVAvgxh_{meth}_est", f"RtAeroFxh_{meth}_est", f"dropout_{meth}"):
+                out[name] = r[name]
         el = time.perf_counter() - t0
         out.attrs[f"samples_per_second_{meth}"] = ds.sizes["time"] / el if el > 0 else np.inf
     if not out.data_vars:
@@ -170,5 +216,6 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     out.attrs["seed"] = seed
     out.attrs["thrust_scale"] = kT
     out.attrs["torque_scale"] = kQ
+    out.attrs["dynamic_correction"] = int("dynamic_correction" in cal)
     out.attrs["source"] = str(ds.attrs.get("source", ""))
     return out

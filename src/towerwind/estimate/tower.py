@@ -27,7 +27,12 @@ import numpy as np
 
 from towerwind.exceptions import ModelError
 
-__all__ = ["MEASUREMENT_CHANNELS", "TowerModel", "default_measurement_noise"]
+__all__ = [
+    "MEASUREMENT_CHANNELS",
+    "TowerModel",
+    "default_measurement_noise",
+    "identify_modal_tower",
+]
 
 #: Tower measurements the estimators know, with their SI units.
 MEASUREMENT_CHANNELS: dict[str, str] = {
@@ -379,3 +384,123 @@ class TowerModel:
 
 def _norm(name: str) -> str:
     return "".join(ch for ch in str(name).lower() if ch.isalnum())
+
+
+def _modal_matrices(f_hz: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    import scipy.linalg
+
+    w = 2.0 * np.pi * f_hz
+    Ac = np.array([[0.0, 1.0], [-w * w, -2.0 * zeta * w]])
+    Bc = np.array([[0.0], [w * w]])
+    Ad = scipy.linalg.expm(Ac * dt)
+    Bd = np.linalg.solve(Ac, (Ad - np.eye(2)) @ Bc)
+    return Ad, Bd
+
+
+def identify_modal_tower(ds: Any, *, output: str = "TTDspFA", input: str = "RtAeroFxh",
+                         t_min: float = 60.0, frequency_hz: float | None = None,
+                         damping_ratio: float | None = None, turbine: str | None = None
+                         ) -> TowerModel:
+    """A 2-state (first fore-aft mode) thrust -> deflection model fitted on one record.
+
+    y - y0 = g * q, with q'' + 2 zeta w q' + w^2 q = w^2 (F - F0), i.e. static gain g
+    (m/N), natural frequency w = 2 pi f and damping ratio zeta (aero-elastic, in
+    operation). f and zeta are fitted by output-error least squares on the record
+    (Nelder-Mead, starting at the output's spectral peak in 0.1-1 Hz and 5 %), g
+    in closed form; pass ``frequency_hz``/``damping_ratio`` to fix them (e.g. from an
+    operating pluck test). The low-order alternative to the subspace model for the
+    thesis KF + RLS, whose constant-thrust assumption is sensitive to the extra
+    (spurious) slow modes a high-order identified model can carry.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Identification record with ``input`` (N) and ``output`` (m).
+    output, input : str
+        Channel names (only a deflection output is supported).
+    t_min : float (s)
+        Start-up samples discarded.
+    frequency_hz : float (Hz), optional
+    damping_ratio : float (-), optional
+    turbine : str, optional
+        Stored in the model (checked by the estimators).
+
+    Returns
+    -------
+    TowerModel
+        Unscaled (input_scale 1 N, output_scale 1 m) with offsets F0, y0 = record
+        means; ``meta`` has ``frequency_hz``, ``damping_ratio``, ``gain_m_per_N``,
+        ``vaf_percent`` and ``source``; ``process_cov`` diag(0, 1e-9) (a small modal
+        process noise; the KF + RLS results hardly depend on it).
+
+    Raises
+    ------
+    InputDataError
+        Missing channel, or an output other than a deflection.
+    """
+    import scipy.optimize
+    import scipy.signal
+
+    from towerwind.exceptions import InputDataError
+    from towerwind.io import channel_si, require_channels
+
+    src = str(ds.attrs.get("source", "<dataset>"))
+    if output != "TTDspFA":
+        raise InputDataError(f"identify_modal_tower: output {output!r} not supported "
+                             "(deflection TTDspFA only)")
+    require_channels(ds, [input, output], source=src)
+    t = ds["time"].values
+    dt = float(np.median(np.diff(t)))
+    keep = t >= t_min
+    F = channel_si(ds, input)[keep]
+    y = channel_si(ds, output)[keep]
+    if F.size < 1000 or not (np.all(np.isfinite(F)) and np.all(np.isfinite(y))):
+        raise InputDataError(f"{src}: need >= 1000 finite samples of {input}/{output} "
+                             f"after t = {t_min} s")
+    F0, y0 = float(F.mean()), float(y.mean())
+    dF, dy = F - F0, y - y0
+
+    def response(f_hz, zeta):
+        Ad, Bd = _modal_matrices(f_hz, zeta, dt)
+        # q_k = [1 0] x_k with x_{k+1} = Ad x_k + Bd u_k  ->  transfer function
+        num, den = scipy.signal.ss2tf(Ad, Bd, np.array([[1.0, 0.0]]), np.zeros((1, 1)))
+        return scipy.signal.lfilter(num[0], den, dF)
+
+    def cost(p):
+        f_hz, zeta = p
+        if not (0.01 < f_hz < 5.0 and 0.001 < zeta < 0.9):
+            return np.inf
+        r = response(f_hz, zeta)
+        g = np.dot(r, dy) / np.dot(r, r)
+        return float(np.mean((dy - g * r) ** 2))
+
+    if frequency_hz is None or damping_ratio is None:
+        fr, P = scipy.signal.welch(dy, fs=1.0 / dt, nperseg=min(dy.size, int(100 / dt)))
+        band = (fr >= 0.1) & (fr <= 1.0)
+        f0 = float(fr[band][np.argmax(P[band])]) if frequency_hz is None else frequency_hz
+        z0 = 0.05 if damping_ratio is None else damping_ratio
+        if frequency_hz is None and damping_ratio is None:
+            res = scipy.optimize.minimize(cost, [f0, z0], method="Nelder-Mead",
+                                          options={"xatol": 1e-5, "fatol": 1e-14})
+            f_hz, zeta = (float(v) for v in res.x)
+        elif frequency_hz is None:
+            res = scipy.optimize.minimize_scalar(lambda f: cost([f, z0]),
+                                                 bounds=(0.5 * f0, 1.5 * f0), method="bounded")
+            f_hz, zeta = float(res.x), float(z0)
+        else:
+            res = scipy.optimize.minimize_scalar(lambda z: cost([f0, z]), bounds=(0.002, 0.5),
+                                                 method="bounded")
+            f_hz, zeta = float(f0), float(res.x)
+    else:
+        f_hz, zeta = float(frequency_hz), float(damping_ratio)
+    r = response(f_hz, zeta)
+    g = float(np.dot(r, dy) / np.dot(r, r))
+    vaf = float(100.0 * (1.0 - np.var(dy - g * r) / np.var(dy)))
+    Ad, Bd = _modal_matrices(f_hz, zeta, dt)
+    return TowerModel(A=Ad, B=Bd, C=np.array([[g, 0.0]]), D=np.zeros((1, 1)), dt=dt,
+                      output_names=(output,), input_scale=1.0, input_offset=F0,
+                      output_scale=np.ones(1), output_offset=np.array([y0]),
+                      process_cov=np.diag([0.0, 1e-9]), turbine=turbine,
+                      meta={"kind": "modal-2-state", "frequency_hz": f_hz,
+                            "damping_ratio": zeta, "gain_m_per_N": g, "vaf_percent": vaf,
+                            "source": src, "t_min": t_min})

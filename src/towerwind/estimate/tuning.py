@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from towerwind.estimate.metrics import thrust_mean_abs_error_percent
 from towerwind.estimate.thrust import ThrustEstimator
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
+from towerwind.evaluate.metrics import thrust_mean_abs_error_percent
 from towerwind.exceptions import ConfigurationError
 
 __all__ = ["TuningResult", "add_sensor_noise", "tune_thrust_estimator"]

@@ -1,0 +1,238 @@
+"""Calibrated dynamic correction of a wind estimate (a documented calibration step).
+
+Why: the truth ``RtVAvgxh`` is an equal-weight average over the blade nodes of the
+relative inflow, while thrust and torque weight the outer span and are nonlinear in
+the wind; and a Kalman filter with a random-walk wind lags. A record with a known
+rotor-averaged wind (a simulation, or a lidar) lets us fit, once, a short causal
+linear filter that maps the estimator's own signals to that reference:
+
+.. math::
+
+    \\hat U^{c}_k = \\hat U_k + \\sum_i \\sum_j c_{ij} \\, (x_i[k] - x_i[k - L_j])
+
+with x = (estimate U, rotor speed Omega, blade pitch beta) by default and lags
+L_j = 0.05 ... 1.6 s. Only *increments* enter, so the correction has zero static
+gain: the mean stays that of the physics-based estimator (its calibration is the
+thrust/torque scale factors), which is what keeps it usable at other mean wind
+speeds. The coefficients are a least-squares fit of ``truth - U`` on the increments
+over the calibration record (small ridge for conditioning).
+
+The online form (:meth:`DynamicCorrection.step`) is one numba call on a ring buffer,
+no allocation per sample.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from towerwind.estimate import _kernels as kn
+from towerwind.exceptions import ConfigurationError, InputDataError
+
+__all__ = ["DEFAULT_CORRECTION_INPUTS", "DEFAULT_CORRECTION_LAGS_S", "DynamicCorrection"]
+
+#: Signals of the default correction: the estimate itself ("wind", m/s), rotor speed
+#: (rad/s) and blade pitch (rad).
+DEFAULT_CORRECTION_INPUTS: tuple[str, ...] = ("wind", "RotSpeed", "BldPitch1")
+#: Lags (s) of the increments x[k] - x[k - L].
+DEFAULT_CORRECTION_LAGS_S: tuple[float, ...] = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+
+
+class DynamicCorrection:
+    """Mean-preserving causal correction fitted on a calibration record.
+
+    Parameters
+    ----------
+    lags_s : sequence of float (s)
+        Lags L_j of the increments (each at least one sample once fitted).
+    inputs : sequence of str
+        Names of the signals (columns of ``X``), documentation and checks only;
+        ``"wind"`` is the estimate being corrected.
+    ridge : float (-)
+        Ridge factor relative to the mean diagonal of the normal matrix.
+
+    Attributes
+    ----------
+    coef_ : ndarray of shape (n_inputs, n_lags)
+        Coefficients (units of the wind per unit of each input).
+    lags_ : ndarray of int
+        Lags in samples.
+    dt_ : float (s)
+        Sample time the correction was fitted at.
+    fit_rmse_ : dict
+        ``before``/``after`` RMSE (m/s) on the calibration samples.
+    """
+
+    def __init__(self, lags_s: Any = DEFAULT_CORRECTION_LAGS_S,
+                 inputs: Any = DEFAULT_CORRECTION_INPUTS, ridge: float = 1e-6,
+                 **kwargs: Any) -> None:
+        if kwargs:
+            raise TypeError(f"DynamicCorrection() got unrecognized keyword argument(s): "
+                            f"{', '.join(sorted(kwargs))}")
+        self.lags_s = lags_s
+        self.inputs = inputs
+        self.ridge = ridge
+
+    # ------------------------------------------------------------------ fitting
+    def _lags(self, dt: float) -> np.ndarray:
+        lags = np.asarray(self.lags_s, float).ravel()
+        if lags.size == 0 or np.any(~np.isfinite(lags)) or np.any(lags <= 0):
+            raise ConfigurationError(f"lags_s must be positive seconds, got {self.lags_s!r}")
+        L = np.rint(lags / dt).astype(np.int64)
+        if np.any(L < 1):
+            raise ConfigurationError(f"lags_s {self.lags_s!r} has a lag shorter than one "
+                                     f"sample (dt = {dt} s)")
+        return L
+
+    @staticmethod
+    def increments(X: np.ndarray, lags: np.ndarray) -> np.ndarray:
+        """Design matrix (T, m * n_lags) of x_i[k] - x_i[k - L_j] (past before 0 = x_i[0])."""
+        T, m = X.shape
+        out = np.empty((T, m * lags.size))
+        for i in range(m):
+            x = X[:, i]
+            for j, L in enumerate(np.minimum(lags, T)):
+                past = np.empty(T)
+                past[L:] = x[:T - L]
+                past[:L] = x[0]
+                out[:, i * lags.size + j] = x - past
+        return out
+
+    def _check_X(self, base: Any, X: Any) -> tuple[np.ndarray, np.ndarray]:
+        b = np.asarray(base, float).ravel()
+        Xa = np.asarray(X, float)
+        if Xa.ndim == 1:
+            Xa = Xa[:, None]
+        names = tuple(self.inputs)
+        if Xa.shape[0] != b.size:
+            raise InputDataError(f"X has {Xa.shape[0]} samples, base {b.size}")
+        if Xa.shape[1] != len(names):
+            raise InputDataError(f"X has {Xa.shape[1]} column(s) but inputs={names!r} "
+                                 f"names {len(names)}")
+        return b, np.ascontiguousarray(Xa)
+
+    def fit(self, base: Any, X: Any, truth: Any, dt: float, *,
+            mask: Any = None) -> DynamicCorrection:
+        """Least-squares fit of ``truth - base`` on the increments of ``X``.
+
+        Parameters
+        ----------
+        base : array_like of shape (T,) (m/s)
+            The estimate to correct, on the calibration record.
+        X : array_like of shape (T, n_inputs) (SI: m/s, rad/s, rad)
+            The input signals (whole record, so the lags have their history).
+        truth : array_like of shape (T,) (m/s)
+            Reference rotor-averaged wind (``RtVAvgxh`` or a lidar).
+        dt : float (s)
+            Sample time.
+        mask : array_like of bool, optional
+            Samples used in the fit (e.g. t >= 60 s); default all finite ones.
+
+        Returns
+        -------
+        DynamicCorrection
+            self, fitted.
+
+        Raises
+        ------
+        InputDataError
+            Mismatched lengths or fewer samples than coefficients.
+        """
+        if not (np.isfinite(dt) and dt > 0):
+            raise ConfigurationError(f"dt must be > 0 s, got {dt!r}")
+        b, Xa = self._check_X(base, X)
+        y = np.asarray(truth, float).ravel()
+        if y.size != b.size:
+            raise InputDataError(f"truth has {y.size} samples, base {b.size}")
+        lags = self._lags(float(dt))
+        if b.size <= int(lags.max()) * 10:
+            raise InputDataError(f"{b.size} usable samples for lags up to {int(lags.max())} "
+                                 "samples: use a longer calibration record")
+        Z = self.increments(Xa, lags)
+        ok = np.isfinite(b) & np.isfinite(y) & np.all(np.isfinite(Z), axis=1)
+        if mask is not None:
+            ok &= np.asarray(mask, bool).ravel()
+        if ok.sum() <= Z.shape[1] * 10:
+            raise InputDataError(f"{int(ok.sum())} usable samples to fit {Z.shape[1]} "
+                                 "correction coefficients: use a longer calibration record")
+        Zk = Z[ok]
+        r = (y - b)[ok]
+        G = Zk.T @ Zk
+        lam = float(self.ridge) * np.trace(G) / G.shape[0]
+        c = np.linalg.solve(G + lam * np.eye(G.shape[0]), Zk.T @ r)
+        self.coef_ = c.reshape(Xa.shape[1], lags.size)
+        self.lags_ = lags
+        self.dt_ = float(dt)
+        self.fit_rmse_ = {"before": float(np.sqrt(np.mean(r ** 2))),
+                          "after": float(np.sqrt(np.mean((r - Zk @ c) ** 2)))}
+        self._build()
+        return self
+
+    def _build(self) -> None:
+        m, nt = self.coef_.shape
+        self._const = np.concatenate([[m, nt], self.lags_.astype(float), self.coef_.ravel()])
+        self._nwork = kn.correction_sizes(m, int(self.lags_.max()))
+        self._xbuf = np.zeros(m)
+        self.reset()
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "coef_"):
+            raise ConfigurationError("DynamicCorrection is not fitted: call fit() or "
+                                     "from_dict() first")
+
+    # ------------------------------------------------------------------ use
+    def predict(self, base: Any, X: Any) -> np.ndarray:
+        """Corrected estimate over a record (m/s); same inputs as :meth:`fit`."""
+        self._check_fitted()
+        b, Xa = self._check_X(base, X)
+        out = np.empty(b.size)
+        w = np.zeros(self._nwork)
+        kn.correction_run(self._const, w, np.ascontiguousarray(b), Xa, out)
+        return out
+
+    def reset(self) -> None:
+        """Forget the history (the next sample fills it)."""
+        self._work = np.zeros(self._nwork)
+
+    def step(self, base: float, x: Any) -> float:
+        """One sample: estimate (m/s) and the input values (SI) -> corrected estimate (m/s)."""
+        xb = self._xbuf
+        xb[:] = x
+        return kn.correction_step(self._const, self._work, float(base), xb)
+
+    # ------------------------------------------------------------------ storage
+    def to_dict(self) -> dict:
+        """JSON-able description (inputs, lags in samples, dt, coefficients)."""
+        self._check_fitted()
+        return {"inputs": list(self.inputs), "lags_samples": self.lags_.tolist(),
+                "dt": self.dt_, "coef": self.coef_.tolist(), "ridge": float(self.ridge),
+                "fit_rmse": dict(self.fit_rmse_)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> DynamicCorrection:
+        """Rebuild a fitted correction from :meth:`to_dict` output."""
+        try:
+            lags = np.asarray(d["lags_samples"], dtype=np.int64)
+            dt = float(d["dt"])
+            coef = np.asarray(d["coef"], float)
+            inputs = tuple(d["inputs"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputDataError(f"dynamic correction description: {exc!r}") from exc
+        if coef.shape != (len(inputs), lags.size) or np.any(lags < 1):
+            raise InputDataError(f"dynamic correction: coef shape {coef.shape} does not match "
+                                 f"{len(inputs)} inputs x {lags.size} lags")
+        self = cls(lags_s=tuple(lags * dt), inputs=inputs, ridge=float(d.get("ridge", 1e-6)))
+        self.coef_ = coef
+        self.lags_ = lags
+        self.dt_ = dt
+        self.fit_rmse_ = dict(d.get("fit_rmse", {}))
+        self._build()
+        return self
+
+    def check_dt(self, dt: float, *, source: str = "record") -> None:
+        """Raise :class:`ConfigurationError` if ``dt`` differs from the fitted sample time."""
+        self._check_fitted()
+        if abs(dt - self.dt_) > 1e-9 * max(1.0, self.dt_):
+            raise ConfigurationError(f"{source}: sample time {dt} s but the dynamic "
+                                     f"correction was fitted at {self.dt_} s")

@@ -1,0 +1,140 @@
+"""DynamicCorrection: kernel vs NumPy twin, fit recovery, zero static gain, bad input."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from towerwind.estimate import _kernels as kn
+from towerwind.estimate.correction import DynamicCorrection
+from towerwind.exceptions import ConfigurationError, InputDataError
+
+
+def _twin(base, X, lags, coef):
+    """NumPy twin: base + sum_ij c_ij (x_i[k] - x_i[k - L_j]), past before 0 = x_i[0]."""
+    T, m = X.shape
+    out = np.array(base, float)
+    for i in range(m):
+        for j, L in enumerate(lags):
+            past = np.concatenate([np.full(L, X[0, i]), X[:T - L, i]])
+            out += coef[i, j] * (X[:, i] - past)
+    return out
+
+
+def _signals(T=4000, m=3, seed=0):
+    rng = np.random.default_rng(seed)
+    X = np.cumsum(rng.normal(size=(T, m)), axis=0) * 0.1
+    base = 10.0 + rng.normal(size=T)
+    return base, X
+
+
+def test_kernel_matches_numpy_twin_and_step_matches_predict():
+    base, X = _signals()
+    dc = DynamicCorrection(lags_s=(0.01, 0.05, 0.3), inputs=("a", "b", "c"))
+    rng = np.random.default_rng(1)
+    truth = base + rng.normal(size=base.size)
+    dc.fit(base, X, truth, 0.01)
+    ref = _twin(base, X, dc.lags_, dc.coef_)
+    np.testing.assert_allclose(dc.predict(base, X), ref, rtol=0, atol=1e-12)
+    dc.reset()
+    online = np.array([dc.step(base[k], X[k]) for k in range(200)])
+    np.testing.assert_allclose(online, ref[:200], rtol=0, atol=1e-12)
+
+
+def test_fit_recovers_known_coefficients():
+    base, X = _signals(T=20000)
+    lags = np.array([2, 7, 30])
+    c_true = np.array([[0.5, -0.2, 0.1], [0.0, 0.3, -0.4], [1.0, 0.0, 0.2]])
+    truth = _twin(base, X, lags, c_true)
+    dc = DynamicCorrection(lags_s=tuple(lags * 0.01), inputs=("a", "b", "c"), ridge=0.0)
+    dc.fit(base, X, truth, 0.01)
+    np.testing.assert_allclose(dc.coef_, c_true, atol=1e-8)
+    assert dc.fit_rmse_["after"] < 1e-8 < dc.fit_rmse_["before"]
+
+
+def test_constant_inputs_leave_the_estimate_unchanged():
+    # zero static gain: the correction never moves the mean of the estimate
+    base, X = _signals()
+    dc = DynamicCorrection(inputs=("a", "b", "c")).fit(base, X, base + X[:, 0], 0.01)
+    Xc = np.tile([3.0, -1.0, 0.2], (500, 1))
+    b = np.full(500, 12.5)
+    np.testing.assert_allclose(dc.predict(b, Xc), b, atol=1e-12)
+
+
+def test_round_trip_and_refusals():
+    base, X = _signals()
+    dc = DynamicCorrection(inputs=("a", "b", "c")).fit(base, X, base + X[:, 1], 0.01)
+    dc2 = DynamicCorrection.from_dict(dc.to_dict())
+    np.testing.assert_allclose(dc2.predict(base, X), dc.predict(base, X), atol=1e-12)
+    with pytest.raises(ConfigurationError, match="sample time"):
+        dc.check_dt(0.005, source="rec.outb")
+    with pytest.raises(ConfigurationError, match="not fitted"):
+        DynamicCorrection().predict(base, X)
+    with pytest.raises(ConfigurationError, match="lags_s"):
+        DynamicCorrection(lags_s=(0.0, 0.1), inputs=("a", "b", "c")).fit(base, X, base, 0.01)
+    with pytest.raises(ConfigurationError, match="shorter than one sample"):
+        DynamicCorrection(lags_s=(0.001,), inputs=("a", "b", "c")).fit(base, X, base, 0.01)
+    with pytest.raises(InputDataError, match="inputs"):
+        DynamicCorrection(inputs=("a", "b")).fit(base, X, base, 0.01)
+    with pytest.raises(InputDataError, match="truth has"):
+        DynamicCorrection(inputs=("a", "b", "c")).fit(base, X, base[:-1], 0.01)
+    with pytest.raises(InputDataError, match="usable samples"):
+        DynamicCorrection(inputs=("a", "b", "c")).fit(base[:50], X[:50], base[:50], 0.01)
+    with pytest.raises(InputDataError, match="coef shape"):
+        DynamicCorrection.from_dict({**dc.to_dict(), "coef": [[1.0]]})
+    with pytest.raises(TypeError, match="unrecognized"):
+        DynamicCorrection(lag=1)
+
+
+def test_online_step_is_faster_than_a_numpy_reference():
+    base, X = _signals(T=3000)
+    dc = DynamicCorrection(inputs=("a", "b", "c")).fit(base, X, base + X[:, 2], 0.01)
+    dc.reset()
+    dc.step(base[0], X[0])  # compile / warm
+    n = 2000
+    t0 = time.perf_counter()
+    for k in range(n):
+        dc.step(base[k], X[k])
+    t_step = (time.perf_counter() - t0) / n
+    # NumPy reference of the same per-sample work: a ring buffer and a dot product
+    ring = np.zeros((3, dc.lags_.max() + 1))
+    t0 = time.perf_counter()
+    for k in range(n):
+        ring = np.roll(ring, 1, axis=1)
+        ring[:, 0] = X[k]
+        _ = base[k] + np.sum(dc.coef_ * (ring[:, :1] - ring[:, dc.lags_]))
+    t_ref = (time.perf_counter() - t0) / n
+    assert t_step < t_ref, (t_step, t_ref)
+    # the run kernel allocates nothing per sample: same result in place
+    out = np.empty(base.size)
+    kn.correction_run(dc._const, np.zeros(dc._nwork), base, np.ascontiguousarray(X), out)
+    np.testing.assert_allclose(out, dc.predict(base, X), atol=1e-12)
+
+
+def test_modal_tower_identification_recovers_a_known_mode():
+    import xarray as xr
+
+    from towerwind.estimate.tower import _modal_matrices, identify_modal_tower
+
+    dt, T = 0.01, 60000
+    rng = np.random.default_rng(3)
+    F = 4e5 + np.convolve(rng.normal(size=T), np.ones(30) / 30, mode="same") * 3e5
+    Ad, Bd = _modal_matrices(0.34, 0.06, dt)
+    x = np.zeros(2)
+    q = np.empty(T)
+    for k in range(T):  # NumPy twin of the 2-state model
+        q[k] = x[0]
+        x = Ad @ x + Bd[:, 0] * (F[k] - 4e5)
+    y = 0.25 + 6e-7 * q
+    ds = xr.Dataset({"RtAeroFxh": ("time", F, {"units": "N"}),
+                     "TTDspFA": ("time", y, {"units": "m"})},
+                    coords={"time": np.arange(T) * dt})
+    m = identify_modal_tower(ds, t_min=10.0)
+    assert m.meta["frequency_hz"] == pytest.approx(0.34, rel=2e-3)
+    assert m.meta["damping_ratio"] == pytest.approx(0.06, rel=2e-2)
+    assert m.meta["gain_m_per_N"] == pytest.approx(6e-7, rel=1e-2)
+    assert m.meta["vaf_percent"] > 99.0
+    with pytest.raises(InputDataError, match="YawBrTAxp"):
+        identify_modal_tower(ds, output="YawBrTAxp")

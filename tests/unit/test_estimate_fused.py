@@ -1,0 +1,151 @@
+"""Fused rotor + tower EKF kernel vs a NumPy twin; allocation-free step; dynamic correction."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from towerwind.estimate import AeroSurface, DynamicCorrection, TowerModel
+from towerwind.estimate import _kernels as kn
+from towerwind.estimate.fused import FusedEstimator
+from towerwind.exceptions import ConfigurationError
+
+
+def _model(dt=0.01):
+    w, z = 2 * np.pi * 0.34, 0.05
+    Ac = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
+    Bc = np.array([[0.0], [w * w]])
+    M = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((1, 3))]]) * dt)
+    return TowerModel(A=M[:2, :2], B=M[:2, 2:], C=[[1.0, 0.0]], D=[[0.0]], dt=dt,
+                      output_names=("TTDspFA",), input_scale=1e5, input_offset=4.5e5,
+                      output_scale=[0.05], output_offset=[0.27],
+                      process_cov=1e-5 * np.eye(2), turbine="nrel-5mw")
+
+
+@pytest.fixture(scope="module")
+def fe():
+    surf = AeroSurface.from_turbine("nrel-5mw")
+    return FusedEstimator(_model(), "nrel-5mw", surface=surf).fit()
+
+
+def _twin_step(const, work, om_meas, y, pit, qgen):
+    """NumPy twin of one fused EKF step (aero loads from the shared ``_aero``)."""
+    dt, n, p = const[0], int(const[1]), int(const[2])
+    qom, qU, qb, rom, u_off, u_sc = const[3:9]
+    o = 9
+    A = const[o:o + n * n].reshape(n, n)
+    o += n * n
+    B = const[o:o + n]
+    o += n
+    C = const[o:o + p * n].reshape(p, n)
+    o += p * n
+    D = const[o:o + p]
+    o += p
+    Qx = const[o:o + n * n].reshape(n, n)
+    o += n * n
+    Ry = const[o:o + p * p].reshape(p, p)
+    o += p * p
+    ab = const[o:]
+    J, Ng, eta = ab[2], ab[3], ab[4]
+    N = n + 3
+    s = work[:N].copy()
+    P = work[N:N + N * N].reshape(N, N).copy()
+    iU, ib = n + 1, n + 2
+    F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = kn._aero(ab, s[iU], s[0], pit)
+    Fs = (F - u_off) / u_sc + s[ib]
+    H = np.zeros((p + 1, N))
+    H[0, 0] = 1.0
+    H[1:, 1:1 + n] = C
+    H[1:, 0] = D * dF_dom / u_sc
+    H[1:, iU] = D * dF_dU / u_sc
+    H[1:, ib] = D
+    yhat = np.r_[s[0], C @ s[1:1 + n] + D * Fs]
+    R = scipy.linalg.block_diag([[rom]], Ry)
+    z = np.r_[om_meas, y] - yhat
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    s = s + K @ z
+    IKH = np.eye(N) - K @ H
+    P = IKH @ P @ IKH.T + K @ R @ K.T
+    s[iU] = max(s[iU], 0.5)
+    F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = kn._aero(ab, s[iU], s[0], pit)
+    Fs = (F - u_off) / u_sc + s[ib]
+    Aj = np.eye(N)
+    Aj[0, 0] = 1 + dt * dQ_dom / J
+    Aj[0, iU] = dt * dQ_dU / J
+    Aj[1:1 + n, 1:1 + n] = A
+    Aj[1:1 + n, 0] = B * dF_dom / u_sc
+    Aj[1:1 + n, iU] = B * dF_dU / u_sc
+    Aj[1:1 + n, ib] = B
+    Qf = scipy.linalg.block_diag([[qom]], Qx, [[qU]], [[qb]])
+    s_new = s.copy()
+    s_new[0] = s[0] + dt * (Qa - Ng * qgen / eta) / J
+    s_new[1:1 + n] = A @ s[1:1 + n] + B * Fs
+    return s_new, Aj @ P @ Aj.T + Qf, s[iU]
+
+
+def test_fused_kernel_matches_numpy_twin(fe):
+    rng = np.random.default_rng(0)
+    om0 = 12.1 * np.pi / 30
+    fe.reset(rotor_speed=om0, wind=13.0, pitch=np.radians(6.0))
+    N = fe.model_.n_states + 3
+    for _ in range(200):
+        om = om0 + 0.01 * rng.normal()
+        y = np.array([rng.normal()])
+        pit = np.radians(6.0 + rng.normal())
+        qg = 4.2e4 + 500 * rng.normal()
+        w_before = fe._work.copy()
+        s_ref, P_ref, U_ref = _twin_step(fe._const, w_before, om, y, pit, qg)
+        U = kn.fused_step(fe._const, fe._work, om, y, pit, qg)
+        assert U == pytest.approx(U_ref, rel=1e-10, abs=1e-10)
+        np.testing.assert_allclose(fe._work[:N], s_ref, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(fe._work[N:N + N * N].reshape(N, N), P_ref, rtol=1e-8,
+                                   atol=1e-14)
+
+
+def test_fused_dropout_row_is_skipped(fe):
+    om0 = 12.1 * np.pi / 30
+    fe.reset(rotor_speed=om0, wind=13.0, pitch=0.1)
+    N = fe.model_.n_states + 3
+    before = fe._work[N + N * N]
+    kn.fused_step(fe._const, fe._work, om0, np.array([np.nan]), 0.1, 4.2e4)
+    assert fe._work[N + N * N] == before + 1
+    assert np.all(np.isfinite(fe._work[:N + N * N]))
+
+
+def test_fused_step_beats_a_numpy_kf_loop(fe):
+    # relative speed (the machine is shared): the numba step vs the NumPy twin step
+    om0 = 12.1 * np.pi / 30
+    fe.reset(rotor_speed=om0, wind=13.0, pitch=0.1)
+    fe.step(0.27, 12.1, 6.0, 4.2e4)
+    n = 3000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fe.step(0.27, 12.1, 6.0, 4.2e4)
+    t_step = (time.perf_counter() - t0) / n
+    w = fe._work.copy()
+    t0 = time.perf_counter()
+    for _ in range(300):
+        _twin_step(fe._const, w, om0, np.array([0.0]), 0.1, 4.2e4)
+    t_ref = (time.perf_counter() - t0) / 300
+    assert t_step < t_ref / 5, (t_step, t_ref)
+
+
+def test_fused_with_correction_contract(fe):
+    m = _model()
+    with pytest.raises(ConfigurationError, match="sample time"):
+        dc = DynamicCorrection(lags_s=(0.02, 0.04)).fit(
+            np.ones(5000), np.random.default_rng(0).normal(size=(5000, 3)), np.ones(5000),
+            0.02)
+        FusedEstimator(m, "nrel-5mw", surface=fe.surface_, correction=dc).fit()
+    with pytest.raises(ConfigurationError, match="DynamicCorrection"):
+        FusedEstimator(m, "nrel-5mw", surface=fe.surface_, correction=3.0).fit()
+    X = np.random.default_rng(1).normal(size=(5000, 3))
+    dc = DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.1 * X[:, 1], 0.01)
+    f2 = FusedEstimator(m, "nrel-5mw", surface=fe.surface_, correction=dc.to_dict()).fit()
+    assert f2.correction_ is not None
+    u = f2.step(0.27, 12.1, 6.0, 4.2e4)
+    assert np.isfinite(u)
