@@ -156,8 +156,10 @@ def test_ach_pitch_law_steady_rates(windpact):
 
 
 def test_pack_controller_period_on_the_grid(nrel):
-    s = controller_settings(nrel)
     from towerwind.sim.controller import effective_period
 
-    assert effective_period(s, 0.01) == pytest.approx(0.02)  # 0.0125 s rounds up to 2 steps
+    # a controller period between two simulation steps rounds up to whole steps
+    assert effective_period(controller_settings(nrel, dt=0.0125), 0.01) == pytest.approx(0.02)
     assert effective_period(controller_settings(nrel, dt=0.001), 0.01) == pytest.approx(0.01)
+    assert effective_period(controller_settings(nrel), 0.01) == pytest.approx(
+        nrel.controller.dt)
