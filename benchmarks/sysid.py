@@ -5,7 +5,8 @@ output noise, broadband thrust + random binary perturbation) at 1e4, 1e5, 1e6 sa
 Peers (optional, if installed): SIPPY (``sippy-unipi``, N4SID with f = p = 20 and 50) and
 ``nfoursid`` (PO-MOESP; its memory grows as N^2, so it runs only where it fits).
 ``--openfast`` adds the OpenFAST references: N4SID vs PBSID vs one-mode OE, modal values
-against the parked/operating truth and simulated VAF on other records.
+against the parked/operating truth and simulated VAF on other records, with the thrust
+alone and with the rotor tilt moment (from ``RootMyc1..3`` and ``Azimuth``) as 2nd input.
 
 Usage::
 
@@ -33,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from towerwind.sysid import (
+    TILT_INPUT,
     fit_one_mode_oe,
     identify_n4sid,
     identify_pbsid,
@@ -43,6 +45,7 @@ from towerwind.sysid import (
 from towerwind.sysid.modal import modes_of
 from towerwind.sysid.synthetic import two_mode_tower_data
 
+TWO_INPUTS = ["RtAeroFxh", TILT_INPUT]
 TRUE_F = (0.40, 2.70)
 TRUE_Z = (0.03, 0.03)
 
@@ -170,13 +173,16 @@ def run_openfast(root: Path, decimate: int):
     truth = json.loads((root / "modal" / "modal_summary.json").read_text())
     out = []
     for turbine, (train, vals, op) in OPENFAST.items():
-        rec = read_record(root / train / f"{train}.outb", channels=["RtAeroFxh", "TTDspFA"])
+        chans = ["RtAeroFxh", "TTDspFA", "RootMyc1", "RootMyc2", "RootMyc3", "Azimuth"]
+        rec = read_record(root / train / f"{train}.outb", channels=chans)
         u, y, dt, _ = tower_signals(rec)
-        sig = {}
+        sig, sig2 = {}, {}
         for v in vals:
-            r = read_record(root / v / f"{v}.outb", channels=["RtAeroFxh", "TTDspFA"])
+            r = read_record(root / v / f"{v}.outb", channels=chans)
             uv, yv, dtv, _ = tower_signals(r)
             sig[v] = (resample_to(uv, dtv, dt * decimate), resample_to(yv, dtv, dt * decimate))
+            uv2, _, _, _ = tower_signals(r, input=TWO_INPUTS)
+            sig2[v] = (resample_to(uv2, dtv, dt * decimate), sig[v][1])
         parked = truth[turbine]["free_decay_parked_no_aero"]["FA1"]
         oper = truth[turbine]["operating_pluck_steady_wind_controller_on"][op]
         print(f"\n{turbine}: identified on {train}, truth parked {parked['matrix_pencil_fn_Hz']} "
@@ -191,6 +197,7 @@ def run_openfast(root: Path, decimate: int):
             ("pbsid, D free", partial(tw, method="pbsid", feedthrough=True)),
             ("pbsid, D = 0 (default)", tw),
             ("pbsid n=2", partial(tw, order=2)),
+            ("pbsid, thrust + tilt moment", partial(tw, input=TWO_INPUTS)),
             ("one-mode OE", partial(fit_one_mode_oe, u, y, dt, decimate=decimate)),
         ]:
             with warnings.catch_warnings():
@@ -198,7 +205,7 @@ def run_openfast(root: Path, decimate: int):
                 m, sec, _ = measured(fn)
             models[name] = m
             fa = max(m.modes(), key=lambda d: d["participation"])
-            v = {k: float(m.vaf(*s)) for k, s in sig.items()}
+            v = {k: float(m.vaf(*s)) for k, s in (sig2 if m.n_inputs == 2 else sig).items()}
             out.append({"turbine": turbine, "method": name, "order": m.order,
                         "frequency_hz": fa["frequency_hz"], "damping_ratio": fa["damping_ratio"],
                         "vaf_validation_percent": v, "seconds": sec})

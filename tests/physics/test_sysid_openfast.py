@@ -12,9 +12,12 @@ import json
 import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
+from typer.testing import CliRunner
 
+from towerwind.cli import app
 from towerwind.io import read_record
 from towerwind.sysid import (
+    TILT_INPUT,
     IdentificationWarning,
     fit_one_mode_oe,
     identify_tower,
@@ -45,23 +48,43 @@ def modal_truth(openfast_dir):
     return json.loads((openfast_dir / "modal" / "modal_summary.json").read_text())
 
 
+CHANNELS = ["RtAeroFxh", "TTDspFA", "RootMyc1", "RootMyc2", "RootMyc3", "Azimuth"]
+TWO_INPUTS = ["RtAeroFxh", TILT_INPUT]
+
+
 @pytest.fixture(scope="module")
 def identified(openfast_dir):
     """Per turbine: PBSID model, one-mode OE baseline, validation signals at 20 Hz."""
     out = {}
     with threadpool_limits(1):
         for turbine, (train, vals, _) in CASES.items():
-            rec = read_record(openfast_dir / train / f"{train}.outb",
-                              channels=["RtAeroFxh", "TTDspFA"])
+            rec = read_record(openfast_dir / train / f"{train}.outb", channels=CHANNELS)
             model = identify_tower(rec, method="pbsid", decimate=DECIMATE)
             u, y, dt, _ = tower_signals(rec)
             oe = fit_one_mode_oe(u, y, dt, decimate=DECIMATE)
             sig = {}
             for v in vals:
-                r = read_record(openfast_dir / v / f"{v}.outb", channels=["RtAeroFxh", "TTDspFA"])
+                r = read_record(openfast_dir / v / f"{v}.outb", channels=CHANNELS)
                 uv, yv, dtv, _ = tower_signals(r)
                 sig[v] = (resample_to(uv, dtv, model.dt), resample_to(yv, dtv, model.dt))
             out[turbine] = (model, oe, sig)
+    return out
+
+
+@pytest.fixture(scope="module")
+def identified_with_tilt(openfast_dir):
+    """Per turbine: PBSID model with thrust and rotor tilt moment, validation signals."""
+    out = {}
+    with threadpool_limits(1):
+        for turbine, (train, vals, _) in CASES.items():
+            rec = read_record(openfast_dir / train / f"{train}.outb", channels=CHANNELS)
+            model = identify_tower(rec, input=TWO_INPUTS, method="pbsid", decimate=DECIMATE)
+            sig = {}
+            for v in vals:
+                r = read_record(openfast_dir / v / f"{v}.outb", channels=CHANNELS)
+                uv, yv, dtv, _ = tower_signals(r, input=TWO_INPUTS)
+                sig[v] = (resample_to(uv, dtv, model.dt), resample_to(yv, dtv, model.dt))
+            out[turbine] = model, sig
     return out
 
 
@@ -134,3 +157,65 @@ def test_rotthrust_input_warns(openfast_dir):
     with pytest.warns(IdentificationWarning, match="RotThrust is the shaft force"):
         u, _, _, info = tower_signals(rec, input="RotThrust")
     assert info["input_units"] == "N" and u.mean() > 4e5  # kN converted to N
+
+
+@pytest.mark.parametrize("turbine", list(CASES))
+def test_tilt_moment_input_beats_one_mode_oe_on_every_record(turbine, identified,
+                                                             identified_with_tilt):
+    """Issue #4: simulated VAF on every other record above the one-mode OE baseline.
+
+    The thrust-only model loses on the 5MW 11 m/s record (see docs/sysid.md); the
+    residual is the rotor tilt moment, which the second input supplies.
+    """
+    _, oe, sig_thrust = identified[turbine]
+    model, sig = identified_with_tilt[turbine]
+    assert model.input_names == ("RtAeroFxh", TILT_INPUT) and model.is_stable()
+    for name, (u, y) in sig.items():
+        v_model = float(model.vaf(u, y))
+        v_oe = float(oe.vaf(*sig_thrust[name]))
+        assert v_model > v_oe + 2.0, (name, v_model, v_oe)
+        assert v_model > 95.0, name
+
+
+@pytest.mark.parametrize("turbine", list(CASES))
+def test_tilt_moment_input_removes_most_of_the_damping_bias(turbine, identified,
+                                                            identified_with_tilt,
+                                                            modal_truth):
+    parked = modal_truth[turbine]["free_decay_parked_no_aero"]["FA1"]
+    zeta_thrust = _first_fa(identified[turbine][0])["damping_ratio"]
+    d = _first_fa(identified_with_tilt[turbine][0])
+    assert d["frequency_hz"] == pytest.approx(parked["matrix_pencil_fn_Hz"], rel=0.01)
+    z0 = parked["matrix_pencil_zeta"]
+    # thrust only: 1.4x (WindPACT) to 8x (5MW) the structural damping; with the moment
+    # the bias must be at least halved and stay below 1.5x
+    assert abs(d["damping_ratio"] - z0) < 0.5 * abs(zeta_thrust - z0)
+    assert 0.5 * z0 < d["damping_ratio"] < 1.5 * z0
+
+
+def test_identify_cli_on_outb_reports_structural_and_operating_modes(openfast_dir, tmp_path,
+                                                                     modal_truth):
+    case, val = "WP1.5MW_U18_PRBS_s2803", "WP1.5MW_U14_TIB_s2401"
+    plots = tmp_path / "plots"
+    r = CliRunner().invoke(app, [
+        "identify", str(openfast_dir / case / f"{case}.outb"), "--decimate", str(DECIMATE),
+        "--validate", str(openfast_dir / val / f"{val}.outb"), "--out",
+        str(tmp_path / "wp.json"), "--json", "--plots", str(plots)])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    assert {"order", "modes", "vaf_percent", "vaf_validation_percent", "samples",
+            "seconds"} <= set(summary)
+    assert all(set(m) == {"frequency_hz", "damping_ratio"} for m in summary["modes"])
+    assert summary["vaf_validation_percent"] > 90.0
+    truth = modal_truth["WindPACT 1.5MW"]
+    parked = truth["free_decay_parked_no_aero"]["FA1"]
+    oper = truth["operating_pluck_steady_wind_controller_on"]["U18"]
+    structural = max(summary["modes_structural"], key=lambda m: m["participation"])
+    operating = summary["modes_operating"]
+    assert structural["damping_ratio"] < 2 * parked["matrix_pencil_zeta"]
+    assert operating["input"] == "Wind1VelX"
+    assert operating["frequency_hz"] == pytest.approx(oper["matrix_pencil_fn_Hz"], rel=0.03)
+    assert 0.6 * oper["matrix_pencil_zeta"] < operating["damping_ratio"] < (
+        1.5 * oper["matrix_pencil_zeta"])
+    for name in ("singular_values.png", "comparison_training.png",
+                 "comparison_validation_1.png"):
+        assert (plots / name).stat().st_size > 1000

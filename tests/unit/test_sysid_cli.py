@@ -26,12 +26,18 @@ def _one_blas_thread():
 def _record(path, seed):
     u, y, truth = two_mode_tower_data(8000, dt=0.05, seed=seed)
     t = np.arange(u.size) * 0.05
+    if path.suffix == ".csv":  # header row, units row, as openfast-io's text tables
+        rows = ["Time,RtAeroFxh,TTDspFA", "(s),(N),(m)"]
+        rows += [f"{a:.17g},{b:.17g},{c:.17g}" for a, b, c in zip(t, u, y, strict=True)]
+        path.write_text("\n".join(rows) + "\n")
+        return path, truth
     ds = record_from_arrays(t, {"RtAeroFxh": u, "TTDspFA": y}, source=f"synthetic {seed}")
     return write_record(ds, path), truth
 
 
-def test_identify_command_json_model_and_plots(tmp_path):
-    train, truth = _record(tmp_path / "train.nc", 1)
+@pytest.mark.parametrize("fmt", [".nc", ".parquet", ".csv"])
+def test_identify_command_json_model_and_plots(tmp_path, fmt):
+    train, truth = _record(tmp_path / f"train{fmt}", 1)
     val, _ = _record(tmp_path / "val.parquet", 2)
     out = tmp_path / "tower.json"
     plots = tmp_path / "plots"
@@ -41,8 +47,14 @@ def test_identify_command_json_model_and_plots(tmp_path):
         "--json", "--plots", str(plots)])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
-    assert set(summary) == {"order", "modes", "vaf_percent", "vaf_validation_percent",
-                            "samples", "seconds"}
+    assert {"order", "modes", "vaf_percent", "vaf_validation_percent", "samples",
+            "seconds"} <= set(summary)
+    assert all(set(md) == {"frequency_hz", "damping_ratio"} for md in summary["modes"])
+    # the CSV reader regrids the text time column (t0 = -3e-14 s), so --t-min 0 may drop
+    # the first sample there
+    assert summary["samples"] in (7999, 8000) and summary["seconds"] > 0
+    # no undisturbed-wind channel in the record: no operating modes, not an error
+    assert summary["modes_operating"] is None
     assert summary["order"] == 4
     got = [m["frequency_hz"] for m in summary["modes"]]
     np.testing.assert_allclose(got, truth["frequency_hz"], rtol=0.01)

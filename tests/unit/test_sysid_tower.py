@@ -12,7 +12,13 @@ from threadpoolctl import threadpool_limits
 
 from towerwind.exceptions import InputDataError
 from towerwind.io import record_from_arrays
-from towerwind.sysid import bem_thrust_input, identify_tower, tower_signals
+from towerwind.sysid import (
+    TILT_INPUT,
+    bem_thrust_input,
+    identify_tower,
+    rotor_tilt_moment,
+    tower_signals,
+)
 from towerwind.sysid.synthetic import two_mode_tower_data
 
 
@@ -90,3 +96,32 @@ def test_identify_tower_provenance_and_feedthrough_default():
     assert m2.meta["settings"]["feedthrough"] is True
     with pytest.raises(InputDataError, match="method"):
         identify_tower(_record(), method="arx")
+
+
+def test_rotor_tilt_moment_projects_root_moments_on_the_vertical():
+    t = np.arange(400) * 0.05
+    psi = np.deg2rad(37.0 + 72.0 * t)  # 12 rpm
+    tilt = 1500.0 + 300.0 * np.sin(0.4 * t)  # kN m, a nodding load
+    collective = 900.0  # kN m, the same on every blade: no tilt
+    data = {"Azimuth": np.rad2deg(psi) % 360.0}
+    for i in range(3):
+        # a tilt moment M appears on blade i as (2/3) M cos(psi_i) (sum of cos^2 = 3/2)
+        data[f"RootMyc{i + 1}"] = collective + 2.0 / 3.0 * tilt * np.cos(
+            psi + np.deg2rad(120.0 * i))
+    ds = record_from_arrays(t, data, units={"Azimuth": "deg", "RootMyc1": "kN-m",
+                                            "RootMyc2": "kN-m", "RootMyc3": "kN-m"})
+    np.testing.assert_allclose(rotor_tilt_moment(ds), tilt * 1e3, rtol=1e-9)
+
+
+def test_two_input_signals_and_model_names():
+    ds = _record()
+    n = ds.sizes["time"]
+    extra = {f"RootMyc{i + 1}": np.full(n, 100.0 + i) for i in range(3)}
+    extra["Azimuth"] = np.arange(n) * 3.7 % 360.0
+    ds = ds.assign({k: ("time", v, {"units": "deg" if k == "Azimuth" else "kN-m"})
+                    for k, v in extra.items()})
+    u, y, _, info = tower_signals(ds, input=["RtAeroFxh", TILT_INPUT], t_min=0.0)
+    assert u.shape == (n, 2) and y.shape == (n,)
+    assert info["input"] == ["RtAeroFxh", TILT_INPUT] and info["input_units"] == ["N", "N-m"]
+    with pytest.raises(InputDataError, match="RootMyc"):
+        tower_signals(_record(), input=["RtAeroFxh", TILT_INPUT], t_min=0.0)

@@ -14,7 +14,9 @@ def register(app: typer.Typer) -> None:
         data: Path = typer.Argument(..., help="Record: .outb/.out/.nc/.parquet/.csv with "
                                     "OpenFAST channel names"),
         input: str = typer.Option("RtAeroFxh", "--input",
-                                  help="Thrust input: RtAeroFxh, bem or a channel name"),
+                                  help="Input(s), comma-separated: RtAeroFxh, bem, "
+                                  "rotor_tilt (tilt moment from RootMyc1..3 and Azimuth) or "
+                                  "channel names, e.g. RtAeroFxh,rotor_tilt"),
         output: str = typer.Option("TTDspFA", "--output",
                                    help="Tower channel: TTDspFA, YawBrTAxp, TwrBsMyt..."),
         order: str = typer.Option("auto", "--order", help="auto or an integer"),
@@ -32,6 +34,10 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", help="Model JSON to write"),
         json_out: bool = typer.Option(False, "--json", help="Print a JSON summary"),
         plots: Path = typer.Option(None, "--plots", help="Folder for the figures"),
+        operating_input: str = typer.Option(
+            "Wind1VelX", "--operating-input",
+            help="Undisturbed-wind channel for the operating (aero-damped) modes; "
+            "'none' to skip"),
     ) -> None:
         """Identify the thrust-to-tower state-space model and write it as JSON."""
         import warnings
@@ -42,8 +48,11 @@ def register(app: typer.Typer) -> None:
         from towerwind.exceptions import InputDataError
         from towerwind.io import read_record
         from towerwind.sysid import identify_tower, resample_to, tower_signals
+        from towerwind.sysid.tower import operating_modes
 
         t_start = time.perf_counter()
+        inputs = [s.strip() for s in input.split(",") if s.strip()]
+        input_arg: str | list[str] = inputs[0] if len(inputs) == 1 else inputs
         if order == "auto":
             order_arg: int | str = "auto"
         else:
@@ -54,13 +63,13 @@ def register(app: typer.Typer) -> None:
         ds = read_record(data)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            model = identify_tower(ds, input=input, output=output, method=method,
+            model = identify_tower(ds, input=input_arg, output=output, method=method,
                                    order=order_arg, horizon=horizon, decimate=decimate,
                                    t_min=t_min, t_max=t_max, turbine=turbine,
                                    wind_channel=wind_channel)
 
             def scored(record):
-                u, y, dt, info = tower_signals(record, input=input, output=output,
+                u, y, dt, info = tower_signals(record, input=input_arg, output=output,
                                                t_min=t_min, t_max=t_max, turbine=turbine,
                                                wind_channel=wind_channel)
                 u = resample_to(u, dt, model.dt)
@@ -69,9 +78,16 @@ def register(app: typer.Typer) -> None:
 
             u_tr, y_tr, info_tr, vaf_train = scored(ds)
             val = [(p, *scored(read_record(p))) for p in (validate or [])]
+            operating = None
+            if operating_input.lower() != "none" and operating_input in ds.data_vars:
+                operating = operating_modes(ds, model, wind_channel=operating_input,
+                                            output=output, decimate=decimate,
+                                            t_min=t_min, t_max=t_max)
         for w in caught:
             typer.secho(f"warning: {w.message}", fg=typer.colors.YELLOW, err=True)
         model.meta["vaf_percent"] = vaf_train
+        if operating is not None:
+            model.meta["operating_modes"] = operating
         if val:
             model.meta["validation"] = [{"source": str(p), "vaf_percent": v}
                                         for p, _, _, _, v in val]
@@ -93,6 +109,15 @@ def register(app: typer.Typer) -> None:
             "order": model.order,
             "modes": [{"frequency_hz": d["frequency_hz"], "damping_ratio": d["damping_ratio"]}
                       for d in model.modes() if d["damping_ratio"] < 1.0],
+            # thrust (and moment) inputs carry the aerodynamic damping force, so the modes
+            # of this model are the structural ones (in operation); the operating,
+            # aero-damped mode comes from a second identification with undisturbed wind
+            "modes_structural": [{"frequency_hz": d["frequency_hz"],
+                                  "damping_ratio": d["damping_ratio"],
+                                  "participation": d["participation"]}
+                                 for d in model.modes() if d["damping_ratio"] < 1.0],
+            "modes_operating": operating,
+            "inputs": list(model.input_names),
             "vaf_percent": vaf_train,
             "vaf_validation_percent": (float(np.mean([v[-1] for v in val])) if val else None),
             "samples": model.meta["samples"],

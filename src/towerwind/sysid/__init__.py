@@ -23,13 +23,20 @@ from towerwind.sysid.preprocess import (
     resample_to,
     split_train_validation,
 )
-from towerwind.sysid.tower import bem_thrust_input, identify_tower, tower_signals
+from towerwind.sysid.tower import (
+    TILT_INPUT,
+    bem_thrust_input,
+    identify_tower,
+    rotor_tilt_moment,
+    tower_signals,
+)
 
 __all__ = [
     "FORMAT_VERSION",
     "ContinuousModel",
     "IdentificationWarning",
     "StateSpaceModel",
+    "TILT_INPUT",
     "bem_thrust_input",
     "decimate_signals",
     "fit_one_mode_oe",
@@ -41,6 +48,7 @@ __all__ = [
     "order_from_singular_values",
     "remove_trend",
     "resample_to",
+    "rotor_tilt_moment",
     "split_train_validation",
     "tower_signals",
     "vaf",

@@ -360,7 +360,7 @@ class StateSpaceModel:
         float or ndarray of shape (l,) (%)
         """
         if k is not None:
-            return _vaf(np.asarray(y, dtype=float), self.predict(u, y, k=k))
+            return _vaf(np.asarray(y, dtype=float), _like(self.predict(u, y, k=k), y))
         x_init = self.estimate_initial_state(u, y) if (isinstance(x0, str)
                                                         and x0 == "estimate") else x0
         with np.errstate(all="ignore"):
@@ -368,14 +368,14 @@ class StateSpaceModel:
         if not np.all(np.isfinite(ysim)):
             # an unstable model's simulation overflows: it accounts for no variance
             return 0.0 if np.ndim(y) == 1 else np.zeros(self.n_outputs)
-        return _vaf(np.asarray(y, dtype=float), ysim)
+        return _vaf(np.asarray(y, dtype=float), _like(ysim, y))
 
     def fit(self, u: np.ndarray, y: np.ndarray, *, x0: str | np.ndarray = "estimate"
             ) -> float | np.ndarray:
         """Normalised RMS fit (%) of the simulated output (see :func:`fit_percent`)."""
         x_init = self.estimate_initial_state(u, y) if (isinstance(x0, str)
                                                         and x0 == "estimate") else x0
-        return fit_percent(np.asarray(y, dtype=float), self.simulate(u, x_init))
+        return fit_percent(np.asarray(y, dtype=float), _like(self.simulate(u, x_init), y))
 
     # ------------------------------------------------------------------ frequency domain
     def modes(self) -> list[dict]:
@@ -546,6 +546,12 @@ class StateSpaceModel:
         except json.JSONDecodeError as exc:
             raise ModelError(f"{p}: not valid JSON ({exc})") from None
         return cls.from_dict(d, source=str(p))
+
+
+def _like(y_model: np.ndarray, y: Any) -> np.ndarray:
+    """`y_model` in the shape of the measured `y` (1-D output with a multi-input model)."""
+    y_model = np.asarray(y_model)
+    return y_model.reshape(np.shape(y)) if y_model.size == np.size(y) else y_model
 
 
 def _jsonable(obj: Any) -> Any:

@@ -8,6 +8,7 @@ The static nonlinearity (aerodynamics) gives the thrust input, either recorded
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,10 +20,45 @@ from towerwind.io import channel_si, read_record, require_channels, si_conversio
 from towerwind.sysid.identify import IdentificationWarning, identify_n4sid, identify_pbsid
 from towerwind.sysid.model import StateSpaceModel
 
-__all__ = ["OUTPUT_CHANNELS", "bem_thrust_input", "identify_tower", "tower_signals"]
+__all__ = ["OUTPUT_CHANNELS", "TILT_INPUT", "bem_thrust_input", "identify_tower",
+           "operating_modes", "rotor_tilt_moment", "tower_signals"]
 
 #: tower channels the identification is meant for
 OUTPUT_CHANNELS = ("TTDspFA", "YawBrTAxp", "TwrBsMyt")
+#: input name of the rotor tilt moment synthesised from the blade-root moments
+TILT_INPUT = "rotor_tilt"
+
+
+def rotor_tilt_moment(ds: xr.Dataset) -> np.ndarray:
+    """Rotor tilt (nodding) moment from the blade-root out-of-plane moments (N m).
+
+    ``M_tilt = sum_i RootMyc_i cos(psi_i)`` with ``psi_i = Azimuth + (i - 1) 120 deg``
+    (blade 1 at ``Azimuth``, 0 = up): the out-of-plane root moments projected on the
+    rotor's vertical axis, i.e. the aerodynamic (plus gravity/inertial) moment the rotor
+    puts on the tower top about the lateral axis. Real turbines measure the root moments
+    (strain gauges, individual pitch control) and the azimuth, so this input is
+    available in operation. Positive when the upper blade's root bends downwind
+    (positive ``RootMyc``).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Record with ``RootMyc1``, ``RootMyc2``, ``RootMyc3`` (kN m) and ``Azimuth`` (deg).
+
+    Returns
+    -------
+    ndarray of shape (N,) (N m)
+
+    Raises
+    ------
+    InputDataError
+        If a channel is missing.
+    """
+    names = ["RootMyc1", "RootMyc2", "RootMyc3"]
+    require_channels(ds, [*names, "Azimuth"])
+    psi = channel_si(ds, "Azimuth")
+    return sum(channel_si(ds, nm) * np.cos(psi + np.deg2rad(120.0 * i))
+               for i, nm in enumerate(names))
 
 
 def _turbine(turbine: Any):
@@ -77,7 +113,8 @@ def bem_thrust_input(ds: xr.Dataset, turbine: Any, wind_channel: str = "RtVAvgxh
     return thrust
 
 
-def tower_signals(ds: xr.Dataset, *, input: str = "RtAeroFxh", output: str = "TTDspFA",
+def tower_signals(ds: xr.Dataset, *, input: str | Sequence[str] = "RtAeroFxh",
+                  output: str = "TTDspFA",
                   t_min: float = 60.0, t_max: float | None = None, turbine: Any = None,
                   wind_channel: str = "RtVAvgxh") -> tuple[np.ndarray, np.ndarray, float,
                                                            dict]:
@@ -87,9 +124,12 @@ def tower_signals(ds: xr.Dataset, *, input: str = "RtAeroFxh", output: str = "TT
     ----------
     ds : xarray.Dataset
         Record with OpenFAST channel names.
-    input : str, optional
+    input : str or sequence of str, optional
         ``"RtAeroFxh"`` (aerodynamic thrust, N), ``"bem"`` (BEM thrust from
-        `wind_channel`, ``RotSpeed``, ``BldPitch1``) or any channel name.
+        `wind_channel`, ``RotSpeed``, ``BldPitch1``), ``"rotor_tilt"`` (tilt moment
+        from the blade-root moments, N m, see :func:`rotor_tilt_moment`) or any channel
+        name; a sequence gives a multi-input model (e.g.
+        ``["RtAeroFxh", "rotor_tilt"]``).
     output : str, optional
         ``"TTDspFA"`` (m), ``"YawBrTAxp"`` (m/s^2), ``"TwrBsMyt"`` (kN-m, returned in N m)...
     t_min, t_max : float, optional (s)
@@ -100,11 +140,12 @@ def tower_signals(ds: xr.Dataset, *, input: str = "RtAeroFxh", output: str = "TT
 
     Returns
     -------
-    u : ndarray (N or the channel's SI unit)
+    u : ndarray of shape (N,), or (N, m) for a sequence `input` (SI units)
     y : ndarray (SI)
     dt : float (s)
     info : dict
-        ``source``, ``input``, ``output``, ``input_units``, ``output_units`` (SI),
+        ``source``, ``input``, ``output``, ``input_units``, ``output_units`` (SI; lists
+        for a sequence `input`),
         ``t_range`` (s), ``samples``.
     """
     ds = time_slice(ds, t_min, t_max)
@@ -113,27 +154,40 @@ def tower_signals(ds: xr.Dataset, *, input: str = "RtAeroFxh", output: str = "TT
         warnings.warn("RotThrust is the shaft force incl. rotor weight along the tilted shaft "
                       "and inertial loads, not the aerodynamic thrust: use RtAeroFxh",
                       IdentificationWarning, stacklevel=2)
-    if input == "bem":
-        u = bem_thrust_input(ds, turbine, wind_channel)
-        u_units = "N"
-        in_name = f"bem({wind_channel})"
-    else:
-        require_channels(ds, [input])
-        u = channel_si(ds, input)
-        u_units = si_conversion(ds[input].attrs.get("units", "-"), channel=input)[0]
-        in_name = input
+    names = [input] if isinstance(input, str) else list(input)
+    if not names:
+        raise InputDataError("no input channel given")
+    cols, u_units, in_names = [], [], []
+    for nm in names:
+        if nm == "bem":
+            cols.append(bem_thrust_input(ds, turbine, wind_channel))
+            u_units.append("N")
+            in_names.append(f"bem({wind_channel})")
+        elif nm == TILT_INPUT:
+            cols.append(rotor_tilt_moment(ds))
+            u_units.append("N-m")
+            in_names.append(TILT_INPUT)
+        else:
+            require_channels(ds, [nm])
+            cols.append(channel_si(ds, nm))
+            u_units.append(si_conversion(ds[nm].attrs.get("units", "-"), channel=nm)[0])
+            in_names.append(nm)
+    single = isinstance(input, str)
+    u = cols[0] if single else np.column_stack(cols)
+    u_units = u_units[0] if single else u_units
+    in_name = in_names[0] if single else in_names
     y = channel_si(ds, output)
     y_units = si_conversion(ds[output].attrs.get("units", "-"), channel=output)[0]
     t = ds["time"].values
     info = {"source": str(ds.attrs.get("source", "<dataset>")), "input": in_name,
             "output": output, "input_units": u_units, "output_units": y_units,
             "t_range": [float(t[0]), float(t[-1])], "samples": int(t.size)}
-    if input == "bem":
+    if "bem" in names:
         info["wind_channel"] = wind_channel
     return u, y, float(ds.attrs.get("dt", t[1] - t[0])), info
 
 
-def identify_tower(data: str | Path | xr.Dataset, *, input: str = "RtAeroFxh",
+def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] = "RtAeroFxh",
                    output: str = "TTDspFA", method: str = "pbsid", order: int | str = "auto",
                    horizon: int | None = None, decimate: int = 2, t_min: float = 60.0,
                    t_max: float | None = None, turbine: Any = None,
@@ -180,14 +234,73 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str = "RtAeroFxh",
                            "record_dt": dt, "sample_rate_hz": 1.0 / (dt * decimate)}}
     if feedthrough is None:
         feedthrough = info["output_units"] != "m"
+    in_names = [info["input"]] if isinstance(info["input"], str) else info["input"]
+    in_units = ([info["input_units"]] if isinstance(info["input_units"], str)
+                else info["input_units"])
     kw = dict(order=order, horizon=horizon, factorization=factorization, refine=refine,
               feedthrough=feedthrough,
               detrend=detrend,
-              decimate=decimate, n_max=n_max, input_names=[info["input"]],
-              output_names=[output], input_units=[info["input_units"]],
+              decimate=decimate, n_max=n_max, input_names=in_names,
+              output_names=[output], input_units=in_units,
               output_units=[info["output_units"]], meta=meta)
     if method == "n4sid":
         return identify_n4sid(u, y, dt, weighting=weighting or "n4sid", **kw)
     if method == "pbsid":
         return identify_pbsid(u, y, dt, weighting=weighting or "none", **kw)
     raise InputDataError(f"method must be 'n4sid' or 'pbsid', got {method!r}")
+
+
+def operating_modes(data: str | Path | xr.Dataset, structural: StateSpaceModel, *,
+                    wind_channel: str = "Wind1VelX", output: str = "TTDspFA",
+                    decimate: int = 2, t_min: float = 60.0, t_max: float | None = None,
+                    band: tuple[float, float] = (0.8, 1.25)) -> dict | None:
+    """Operating (aero-damped) first tower mode from undisturbed wind to the tower channel.
+
+    The thrust input of :func:`identify_tower` contains the aerodynamic damping force
+    (the thrust reacts to the tower velocity), so its model shows the structural mode.
+    With the undisturbed wind (``Wind1VelX``) as input the aerodynamic damping is inside
+    the identified dynamics: an N4SID model from wind to `output` gives the closed-loop,
+    aero-damped mode. Its dominant mode within `band` times the structural model's
+    dominant frequency is returned. ``Wind1VelX`` is a single point, not the
+    rotor-effective wind, so the estimate is rough (on the OpenFAST references: frequency
+    within 2 %, damping within about 25 % of the operating pluck decays).
+
+    Parameters
+    ----------
+    data : str, pathlib.Path or xarray.Dataset
+        Record.
+    structural : StateSpaceModel
+        Thrust-input model whose dominant mode sets the search band.
+    wind_channel : str, optional
+        Undisturbed wind channel (m/s).
+    output : str, optional
+    decimate : int, optional
+    t_min, t_max : float, optional (s)
+    band : (float, float), optional
+        Relative frequency band around the structural mode.
+
+    Returns
+    -------
+    dict or None
+        ``frequency_hz`` (Hz), ``damping_ratio`` (-), ``participation``, ``input``,
+        ``method``, ``order``; None if no lightly damped mode lies in the band or the
+        identification fails.
+    """
+    from towerwind.exceptions import ModelError
+
+    f_ref = max(structural.modes(), key=lambda d: d["participation"])["frequency_hz"]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IdentificationWarning)
+            model = identify_tower(data, input=wind_channel, output=output, method="n4sid",
+                                   decimate=decimate, t_min=t_min, t_max=t_max)
+    except (InputDataError, ModelError, np.linalg.LinAlgError):
+        return None
+    cand = [d for d in model.modes() if band[0] * f_ref <= d["frequency_hz"] <= band[1] * f_ref
+            and 0.0 < d["damping_ratio"] < 0.5]
+    if not cand:
+        return None
+    d = max(cand, key=lambda x: x["participation"])
+    return {"frequency_hz": d["frequency_hz"], "damping_ratio": d["damping_ratio"],
+            "participation": d["participation"], "input": wind_channel, "method": "n4sid",
+            "order": model.order}
