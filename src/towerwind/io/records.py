@@ -131,6 +131,10 @@ def _build(time: np.ndarray, columns: Mapping[str, np.ndarray], units: Mapping[s
         # least squares through all printed times: rounding of the endpoints alone would bias dt
         k = np.arange(time.size, dtype=float)
         dt, t0 = np.polyfit(k, time, 1)
+        # the fit's round-off (t0 = -3e-14 s for a record printed from 0) must not move
+        # the first sample across a t_min boundary: snap t0 to the printed start
+        if abs(t0 - time[0]) < 1e-6 * abs(dt):
+            t0 = time[0]
         time = t0 + dt * k
         dt = float(dt)
     names = list(columns)
