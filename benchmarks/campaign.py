@@ -2,7 +2,7 @@
 
 Run from the project root::
 
-    python benchmarks/campaign.py [--duration 60]
+    python benchmarks/campaign.py [--duration 600]
 
 Prints both wall times and the ratio (target: >= 1.7x on this 2-core machine). The
 tower model is identified once beforehand and shared by both runs, so the figure is
@@ -27,7 +27,7 @@ from towerwind.campaign.cases import prepare_model
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--duration", type=float, default=600.0)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     cfg = load_campaign({
