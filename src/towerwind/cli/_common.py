@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 from typing import Any
 
 import numpy as np
 
+from towerwind._json import to_jsonable
 from towerwind.exceptions import InputDataError
 
 
@@ -28,21 +28,6 @@ def parse_range(spec: str, name: str) -> np.ndarray:
         raise InputDataError(
             f"--{name} {spec!r}: expected START:STOP:COUNT (e.g. 2:14:40) or a comma list"
         ) from None
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays (and NaN) into JSON-friendly Python objects."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return to_jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def dumps(obj: Any) -> str:

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from towerwind._json import to_jsonable
 from towerwind.evaluate._atomic import atomic_write
 from towerwind.exceptions import InputDataError
 
@@ -91,25 +92,6 @@ def software_versions() -> dict[str, str]:
             out[name] = "not installed"
     out["platform"] = platform.platform()
     return out
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Nested data as JSON-ready Python objects (numpy -> Python, NaN/inf -> None)."""
-    if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return to_jsonable(obj.item())
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    if isinstance(obj, _dt.datetime | _dt.date):
-        return obj.isoformat()
-    return obj
 
 
 def _format_cell(value, float_format: str) -> str:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from towerwind._json import to_jsonable
 from towerwind.exceptions import InputDataError, ModelError
 from towerwind.sysid._kernels import predict_one_step, simulate_state_space
 from towerwind.sysid.metrics import fit_percent
@@ -484,7 +485,7 @@ class StateSpaceModel:
             "modes": [{k: v for k, v in d.items() if k in ("frequency_hz", "damping_ratio",
                                                             "stable", "participation")}
                       for d in self.modes()],
-            "meta": _jsonable(self.meta),
+            "meta": to_jsonable(self.meta),
         }
 
     @classmethod
@@ -554,17 +555,3 @@ def _like(y_model: np.ndarray, y: Any) -> np.ndarray:
     return y_model.reshape(np.shape(y)) if y_model.size == np.size(y) else y_model
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
