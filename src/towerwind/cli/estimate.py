@@ -64,7 +64,8 @@ def register(app: typer.Typer) -> None:
         methods = tuple(method)
         run = tuple(dict.fromkeys(methods + ("rotor-ekf",)))
         est = estimate_record(ds, turbine=t, model=tm, methods=run, surface=surf,
-                              calibration=cal, noise=noise, seed=seed)
+                              calibration=cal, noise=noise, seed=seed,
+                              measurement=measurement)
         write_record(est, out)
         if json_:
             res = score(est, ds, t_min=t_min)

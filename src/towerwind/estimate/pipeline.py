@@ -117,7 +117,8 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                     calibration: dict | None = None, noise: dict[str, float] | None = None,
                     seed: int = 0, rls_kwargs: dict | None = None,
                     augmented_kwargs: dict | None = None, fused_kwargs: dict | None = None,
-                    rotor_speed_noise_rpm: float = 0.0) -> xr.Dataset:
+                    rotor_speed_noise_rpm: float = 0.0,
+                    measurement: str | None = None) -> xr.Dataset:
     """Run the named methods on a record (with seeded sensor noise) -> estimates dataset.
 
     Parameters
@@ -140,6 +141,17 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
         Seed of the sensor noise.
     rotor_speed_noise_rpm : float (rpm)
         Optional rotor-speed sensor noise.
+    measurement : {"TTDspFA", "YawBrTAxp", "TwrBsMyt"}, optional
+        Tower measurement used by the tower-based methods: tower-top fore-aft
+        deflection (m), tower-top fore-aft acceleration (m/s^2) or tower-base
+        fore-aft moment (N m). It must be the output of ``model`` (identify the model
+        for it: ``identify_tower(..., output=measurement)``); default the model's
+        output(s). Default sensor noise: 1 mm, 0.08 m/s^2, 100 kN m RMS. With the
+        accelerometer alone the mean thrust is not observable: ``rls`` and
+        ``augmented`` then raise :class:`~towerwind.exceptions.ModelError` (pass
+        ``allow_unobservable_mean=True`` in their kwargs to hold the initial thrust
+        as the mean, warned); ``fused`` / ``fused-dyn`` take the mean from the rotor
+        (torque balance).
 
     Returns
     -------
@@ -170,6 +182,11 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
             raise ConfigurationError(f"methods {methods} need a tower model (--model)")
         tm = TowerModel.load(model)
         tm.check_compatible(turbine=t.name, source=f"turbine {t.name!r}")
+        if measurement is not None and tuple(tm.output_names) != (measurement,):
+            raise ConfigurationError(
+                f"measurement {measurement!r} but the tower model has output(s) "
+                f"{list(tm.output_names)}: identify a model for it "
+                f"(identify_tower(..., output={measurement!r}))")
         Y = add_sensor_noise(ds, list(tm.output_names), seed=seed, noise=noise)
     om = channel_si(ds, "RotSpeed")
     if rotor_speed_noise_rpm > 0:
@@ -218,4 +235,6 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     out.attrs["torque_scale"] = kQ
     out.attrs["dynamic_correction"] = int("dynamic_correction" in cal)
     out.attrs["source"] = str(ds.attrs.get("source", ""))
+    if tm is not None:
+        out.attrs["measurement"] = ",".join(tm.output_names)
     return out

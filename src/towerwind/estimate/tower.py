@@ -229,8 +229,13 @@ class TowerModel:
 
         An accelerometer has no static response to a constant thrust, so the DC gain
         is ~0 against the resonance peak: the mean thrust cannot be estimated from it.
+        An output named as an acceleration channel (unit m/s^2 in
+        :data:`MEASUREMENT_CHANNELS`, i.e. ``YawBrTAxp``) is never mean-observable,
+        whatever static gain the identification left in the model (a fitted DC gain of
+        an accelerometer model is an artefact of the finite record, not physics).
         """
-        return np.abs(self.static_gain()) > 1e-3 * self.peak_gain()
+        accel = np.array([MEASUREMENT_CHANNELS.get(ch) == "m/s^2" for ch in self.output_names])
+        return (np.abs(self.static_gain()) > 1e-3 * self.peak_gain()) & ~accel
 
     def default_process_cov(self) -> np.ndarray:
         """Q (scaled): the model's ``process_cov``, else K Re K^T, else a small B B^T."""
