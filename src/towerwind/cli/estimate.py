@@ -48,6 +48,13 @@ def register(app: typer.Typer) -> None:
         ds = read_record(data)
         t = load_turbine(turbine)
         tm = TowerModel.load(model) if model is not None else None
+        if tm is not None:
+            # a model identified on decimated data (identify's default) runs on the record
+            # taken at the model's rate: every k-th sample, as a controller calling step()
+            # every k-th cycle would
+            from towerwind.pipeline import record_at_dt
+
+            ds = record_at_dt(ds, tm.dt)
         if tm is not None and measurement is not None and measurement not in tm.output_names:
             raise ConfigurationError(f"--measurement {measurement} but the model {model} has "
                                      f"output(s) {list(tm.output_names)}")
@@ -55,7 +62,10 @@ def register(app: typer.Typer) -> None:
         noise = {"TTDspFA": noise_deflection, "YawBrTAxp": noise_accel, "TwrBsMyt": noise_moment}
         cal = None
         if calibration_record is not None:
-            cal = calibrate(surf, read_record(calibration_record), turbine=t, model=tm,
+            cal_ds = read_record(calibration_record)
+            if tm is not None:
+                cal_ds = record_at_dt(cal_ds, tm.dt)
+            cal = calibrate(surf, cal_ds, turbine=t, model=tm,
                             noise=noise, seed=seed + 1)
         if not method:
             method = ["fused-dyn" if cal is not None and tm is not None else "fused"]

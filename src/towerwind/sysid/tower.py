@@ -227,6 +227,10 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
     tname = None
     if turbine is not None:
         tname = turbine if isinstance(turbine, str) else getattr(turbine, "name", str(turbine))
+    elif ds.attrs.get("turbine"):
+        # records written by towerwind.sim name their turbine: keep it, so an estimator
+        # for another turbine refuses the model
+        tname = str(ds.attrs["turbine"])
     meta = {"provenance": {"source": info["source"], "channels":
                            {"input": info["input"], "output": info["output"]},
                            "t_range": info["t_range"], "decimate": int(decimate),

@@ -1,0 +1,70 @@
+"""`towerwind identify` then `towerwind estimate` on simulated records, as a user runs them."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from towerwind.cli import app
+from towerwind.io import write_record
+from towerwind.sim import PitchPerturbation, simulate
+from towerwind.turbine import load_turbine
+from towerwind.wind import generate_field
+
+KEYS = {"thrust_mean_abs_error_percent", "wind_rmse_mps", "wind_bias_mps", "wind_correlation",
+        "wind_lag_s", "coherence_low", "coherence_mid", "samples_per_second"}
+
+
+def _record(turbine, seed: int, prbs: bool):
+    field = generate_field(mean_wind_speed=18.0, hub_height=turbine.rotor.hub_height,
+                           grid_width=90.0, duration=260.0, dt=0.05, ny=9,
+                           turbulence_intensity=0.16, seed=seed)
+    pert = PitchPerturbation(0.5, 0.2, seed=seed) if prbs else None
+    return simulate(turbine, field, duration=240.0, pitch_perturbation=pert)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    t = load_turbine("windpact-1.5mw")
+    write_record(_record(t, 11, prbs=True), d / "ident.nc")
+    write_record(_record(t, 12, prbs=False), d / "test.nc")
+    return d
+
+
+def test_identify_then_estimate(files: Path):
+    runner = CliRunner()
+    r = runner.invoke(app, ["identify", str(files / "ident.nc"), "--input", "RtAeroFxh",
+                            "--output", "TTDspFA", "--t-min", "30",
+                            "--out", str(files / "tower.json"), "--json"])
+    assert r.exit_code == 0, r.output
+    # identify's default decimation gives a 0.02 s model for this 0.01 s record
+    assert json.loads((files / "tower.json").read_text())["dt"] == pytest.approx(0.02)
+    r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
+                            "--model", str(files / "tower.json"), "--method", "fused",
+                            "--method", "augmented", "--t-min", "30",
+                            "--out", str(files / "est.nc"), "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output[r.output.index("{"):])
+    fused = out["methods"]["fused"]
+    assert KEYS <= set(fused)
+    hub = out["baselines"]["hub_anemometer"]
+    # the rotor-effective estimate is much closer to RtVAvgxh than the hub anemometer
+    assert fused["wind_rmse_mps"] < 0.6 * hub["wind_rmse_mps"]
+    assert fused["wind_correlation"] > hub["wind_correlation"]
+    assert (files / "est.nc").is_file()
+
+
+def test_model_of_another_turbine_is_refused(files: Path):
+    runner = CliRunner()
+    if not (files / "tower.json").is_file():
+        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
+                            "--out", str(files / "tower.json")])
+    r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "nrel-5mw",
+                            "--model", str(files / "tower.json"), "--method", "augmented",
+                            "--out", str(files / "x.nc")])
+    assert r.exit_code != 0
+    assert "windpact-1.5mw" in str(r.exception) + r.output
