@@ -26,7 +26,12 @@ import scipy.linalg
 import xarray as xr
 
 from towerwind.estimate import _kernels as kn
-from towerwind.estimate.tower import MEASUREMENT_CHANNELS, TowerModel, default_measurement_noise
+from towerwind.estimate.tower import (
+    MEASUREMENT_CHANNELS,
+    TowerModel,
+    default_measurement_noise,
+    reduce_tower_model,
+)
 from towerwind.exceptions import ConfigurationError, InputDataError, ModelError
 
 __all__ = ["DEFAULTS", "Estimate", "ThrustEstimator", "UnobservableMeanWarning"]
@@ -103,11 +108,22 @@ class ThrustEstimator:
         estimate then holds ``initial_thrust`` as its mean (warned).
     air_density : float (kg/m^3), optional
         Density used by the inverse (default: the inverse's reference density).
+    reduce_model : {"auto", True, False} or dict
+        ``method="rls"`` only: run the filter on
+        :func:`~towerwind.estimate.tower.reduce_tower_model` of the model (modal
+        truncation to the lightly-damped tower modes, static gain kept; see
+        docs/estimate.md). ``"auto"`` (default): reduce when the model has an
+        oscillatory mode in the band and more states than it keeps, else use it as
+        is; ``True``: reduce or raise; ``False``: the identified model unchanged (the
+        thesis as printed); a dict: ``True`` with these keyword arguments of
+        ``reduce_tower_model``. Ignored by ``method="augmented"``.
 
     Attributes
     ----------
     model_ : TowerModel
-        The model in use (after :meth:`fit`).
+        The model in use (after :meth:`fit`; the reduced one for ``rls``).
+    full_model_ : TowerModel
+        The model as given.
     n_dropouts_ : int
         Measurement samples bridged by prediction since the last reset.
 
@@ -130,8 +146,10 @@ class ThrustEstimator:
                  thrust_noise: float | None = None, thrust_model: str = "random_walk",
                  initial_thrust: float | None = None, inverse: Any = None,
                  turbine: str | None = None, allow_unobservable_mean: bool = False,
-                 air_density: float | None = None, **kwargs: Any) -> None:
+                 air_density: float | None = None, reduce_model: Any = "auto",
+                 **kwargs: Any) -> None:
         _check_kwargs(kwargs, "ThrustEstimator()")
+        self.reduce_model = reduce_model
         self.model = model
         self.method = method
         self.forgetting_factor = forgetting_factor
@@ -188,6 +206,9 @@ class ThrustEstimator:
         m = TowerModel.load(self.model)
         if self.method not in ("rls", "augmented"):
             raise ConfigurationError(f"method must be 'rls' or 'augmented', got {self.method!r}")
+        self.full_model_ = m
+        if self.method == "rls":
+            m = self._reduced(m)
         if self.thrust_model not in ("random_walk", "integrated_random_walk"):
             raise ConfigurationError("thrust_model must be 'random_walk' or "
                                      f"'integrated_random_walk', got {self.thrust_model!r}")
@@ -253,6 +274,23 @@ class ThrustEstimator:
         if ds is not None:
             self._check_record(ds)
         return self
+
+    def _reduced(self, m: TowerModel) -> TowerModel:
+        opt = self.reduce_model
+        if opt is False or opt is None:
+            return m
+        if isinstance(opt, dict):
+            return reduce_tower_model(m, **opt)
+        if opt is True:
+            return reduce_tower_model(m)
+        if opt != "auto":
+            raise ConfigurationError(f"reduce_model must be 'auto', True, False or a dict, "
+                                     f"got {opt!r}")
+        try:
+            r = reduce_tower_model(m)
+        except ModelError:
+            return m  # no oscillatory mode in the band: nothing to reduce to
+        return r if r.n_states < m.n_states else m
 
     def _build_rls(self) -> None:
         m = self.model_

@@ -32,6 +32,8 @@ __all__ = [
     "TowerModel",
     "default_measurement_noise",
     "identify_modal_tower",
+    "reduce_tower_model",
+    "tower_modes",
 ]
 
 #: Tower measurements the estimators know, with their SI units.
@@ -509,3 +511,272 @@ def identify_modal_tower(ds: Any, *, output: str = "TTDspFA", input: str = "RtAe
                       meta={"kind": "modal-2-state", "frequency_hz": f_hz,
                             "damping_ratio": zeta, "gain_m_per_N": g, "vaf_percent": vaf,
                             "source": src, "t_min": t_min})
+
+
+# ---------------------------------------------------------------------------
+# Model reduction for the thesis KF + RLS
+# ---------------------------------------------------------------------------
+
+
+def _modal_blocks(A: np.ndarray) -> tuple[np.ndarray, list[tuple[int, ...]], list[complex]]:
+    """Real modal transformation T (x = T z) and the state indices of each mode.
+
+    A complex pair lambda = a + j w (eigenvector v) becomes the real block
+    [[a, -w], [w, a]] on z = (Re q, Im q) with x = 2 Re(v q) = T z, T = [2 Re v, -2 Im v];
+    a real pole keeps its (real) eigenvector.
+    """
+    lam, V = np.linalg.eig(A)
+    n = A.shape[0]
+    T = np.zeros((n, n))
+    groups: list[tuple[int, ...]] = []
+    poles: list[complex] = []
+    used = np.zeros(n, dtype=bool)
+    tol = 1e-10
+    col = 0
+    for i in np.argsort(-np.abs(lam.imag) - 1e-3 * lam.real):
+        if used[i]:
+            continue
+        li = lam[i]
+        if abs(li.imag) > tol * max(1.0, abs(li)):
+            if li.imag < 0:  # take the member with Im > 0; its conjugate follows
+                j = int(np.argmin(np.abs(lam - np.conj(li)) + used * 1e9))
+                i, j = j, i
+                li = lam[i]
+            else:
+                j = int(np.argmin(np.abs(lam - np.conj(li)) + used * 1e9 + (np.arange(n) == i)
+                                  * 1e9))
+            used[i] = used[j] = True
+            v = V[:, i]
+            T[:, col] = 2.0 * v.real
+            T[:, col + 1] = -2.0 * v.imag
+            groups.append((col, col + 1))
+            poles.append(complex(li))
+            col += 2
+        else:
+            used[i] = True
+            T[:, col] = V[:, i].real
+            groups.append((col,))
+            poles.append(complex(li.real, 0.0))
+            col += 1
+    return T, groups, poles
+
+
+def _pole_freq_damping(z: complex, dt: float) -> tuple[float, float]:
+    """Natural frequency (Hz) and damping ratio of a discrete pole (z = exp(s dt))."""
+    if abs(z.imag) == 0.0 and z.real <= 0.0:
+        # negative real axis: an oscillation at the Nyquist frequency (or a pole at 0)
+        s = np.log(complex(max(abs(z), 1e-300), 0.0)) / dt + 1j * np.pi / dt
+    else:
+        s = np.log(z) / dt
+    wn = abs(s)
+    return float(wn / (2 * np.pi)), float(-s.real / wn) if wn > 0 else 1.0
+
+
+def tower_modes(model: Any) -> list[dict]:
+    """The modes of a tower model with their thrust participation.
+
+    Parameters
+    ----------
+    model : TowerModel, StateSpaceModel or path
+
+    Returns
+    -------
+    list of dict
+        Per real pole / complex pair, sorted by frequency: ``pole`` (discrete, Im >= 0),
+        ``frequency_hz``, ``damping_ratio``, ``oscillatory`` (complex pair),
+        ``dc_gain`` (contribution to the static gain thrust -> output, scaled units,
+        shape (p,)), ``peak_gain`` (the mode's own gain magnitude at its resonance,
+        ``max(|dc|, |G_i(e^{j w_d dt})|)``, largest output).
+    """
+    m = TowerModel.load(model)
+    T, groups, poles = _modal_blocks(m.A)
+    Ti = np.linalg.inv(T)
+    Bz, Cz = Ti @ m.B, m.C @ T
+    out = []
+    for g, z in zip(groups, poles, strict=True):
+        idx = list(g)
+        Ab = np.real(_block(z))
+        Bb, Cb = Bz[idx], Cz[:, idx]
+        k = len(idx)
+        dc = (Cb @ np.linalg.solve(np.eye(k) - Ab, Bb))[:, 0]
+        w = abs(np.angle(z))
+        zz = np.exp(1j * w)
+        pk = np.abs((Cb @ np.linalg.solve(zz * np.eye(k) - Ab, Bb))[:, 0])
+        f, zeta = _pole_freq_damping(z, m.dt)
+        out.append({"pole": z, "frequency_hz": f, "damping_ratio": zeta,
+                    "oscillatory": len(idx) == 2, "dc_gain": dc,
+                    "peak_gain": float(max(np.max(np.abs(dc)), np.max(pk))),
+                    "_states": tuple(idx)})
+    order = np.argsort([d["frequency_hz"] for d in out], kind="stable")
+    return [out[i] for i in order]
+
+
+def _block(z: complex) -> np.ndarray:
+    if z.imag == 0.0:
+        return np.array([[z.real]])
+    return np.array([[z.real, -z.imag], [z.imag, z.real]])
+
+
+def reduce_tower_model(model: Any, *, f_min_hz: float = 0.05, f_max_frac: float = 0.8,
+                       max_damping: float = 0.5, keep_dominant: bool = True,
+                       static_gain: str = "scale_b") -> TowerModel:
+    """Modal truncation of an identified tower model to its lightly-damped tower modes.
+
+    Subspace models identified on measured (or realistic simulated) data carry modes
+    that are not tower dynamics: very slow real poles (drift of the record, 0.003-0.02
+    Hz), poles at or near the Nyquist frequency (noise, the sample-and-hold) and heavily
+    damped oscillatory modes. The thesis KF + RLS (constant thrust over the fading
+    window, no input in the filter) attributes their free response to the thrust and
+    fails (170-590 % thrust error). This keeps only the complex pole pairs with
+
+        ``f_min_hz <= f <= f_max_frac * f_Nyquist`` and ``zeta < max_damping``
+
+    (f, zeta of the continuous pole s = ln(z)/dt; a negative real pole counts as a
+    Nyquist oscillation), plus, with ``keep_dominant``, the oscillatory mode in that
+    band with the largest thrust participation (``peak_gain`` of :func:`tower_modes`,
+    the first fore-aft mode) whatever its damping. The kept modes are cut out of the
+    real modal form (x = T z, blocks [[a, -w], [w, a]] with the exact poles a +- jw, so
+    frequencies and damping ratios are unchanged).
+
+    Static gain: the full model's DC gain G = C (I - A)^-1 B + D is preserved.
+    ``static_gain="scale_b"`` (default) scales the kept B by the least-squares factor
+    s matching the kept modes' DC gain to G - D and puts any remainder (several
+    outputs only) into D; a single deflection output keeps D = 0 (the thesis's
+    assumption). ``"feedthrough"`` keeps B and sets D_r = G - C_r (I - A_r)^-1 B_r
+    (the dropped modes' static contribution as a residual feed-through).
+
+    Noise: Q_r is the kept block of the full process covariance in modal coordinates,
+    T^-1 Q T^-T (``default_process_cov()`` of the full model), the projection of the
+    process noise on the kept modes; the innovation-form Kalman gain K and the
+    innovation covariance are recomputed for the reduced model from the stationary
+    Riccati equation with Q_r and the full model's innovation covariance (or Q_r's
+    trace-scaled 1e-6 if none) as measurement noise.
+
+    Parameters
+    ----------
+    model : TowerModel, StateSpaceModel or path
+        Identified model (scaled coordinates and offsets kept as they are).
+    f_min_hz : float (Hz)
+        Slowest mode kept.
+    f_max_frac : float (-)
+        Fastest mode kept, as a fraction of the Nyquist frequency 1/(2 dt).
+    max_damping : float (-)
+        Modes with damping ratio >= this are dropped (except the dominant one).
+    keep_dominant : bool
+        Always keep the dominant oscillatory mode of the band.
+    static_gain : {"scale_b", "feedthrough"}
+        How the DC gain is preserved (see above).
+
+    Returns
+    -------
+    TowerModel
+        Reduced model; ``meta["reduction"]`` lists the kept and dropped modes
+        (frequency Hz, damping), the gain factor ``b_scale`` and the settings.
+
+    Raises
+    ------
+    ModelError
+        No oscillatory mode in the band (nothing to keep), or an unknown
+        ``static_gain``.
+    """
+    m = TowerModel.load(model)
+    where = m.source or "tower model"
+    if static_gain not in ("scale_b", "feedthrough"):
+        raise ModelError(f"static_gain must be 'scale_b' or 'feedthrough', got {static_gain!r}")
+    fny = 0.5 / m.dt
+    T, groups, poles = _modal_blocks(m.A)
+    Ti = np.linalg.inv(T)
+    modes = tower_modes(m)
+    in_band = [d for d in modes if d["oscillatory"]
+               and f_min_hz <= d["frequency_hz"] <= f_max_frac * fny]
+    keep = [d for d in in_band if d["damping_ratio"] < max_damping]
+    if keep_dominant and in_band:
+        dom = max(in_band, key=lambda d: d["peak_gain"])
+        if all(d is not dom for d in keep):
+            keep.append(dom)
+    else:
+        dom = max(keep, key=lambda d: d["peak_gain"]) if keep else None
+    if not keep:
+        raise ModelError(f"{where}: no oscillatory mode with {f_min_hz:g} Hz <= f <= "
+                         f"{f_max_frac * fny:g} Hz to keep; modes (Hz, zeta): "
+                         + ", ".join(f"({d['frequency_hz']:.4g}, {d['damping_ratio']:.3g})"
+                                     for d in modes))
+    keep.sort(key=lambda d: d["frequency_hz"])
+    idx = [i for d in keep for i in d["_states"]]
+    k = len(idx)
+    Ar = np.zeros((k, k))
+    o = 0
+    for d in keep:
+        nb = len(d["_states"])
+        Ar[o:o + nb, o:o + nb] = _block(d["pole"])
+        o += nb
+    Br = (Ti @ m.B)[idx]
+    Cr = (m.C @ T)[:, idx]
+    G = m.static_gain()
+    Gm = (Cr @ np.linalg.solve(np.eye(k) - Ar, Br))[:, 0]
+    b_scale = 1.0
+    if static_gain == "scale_b":
+        target = G - m.D[:, 0]
+        den = float(Gm @ Gm)
+        if den > 0 and np.any(target != 0):
+            b_scale = float(Gm @ target) / den
+            if b_scale <= 0:
+                warnings.warn(f"{where}: the kept modes' static gain has the opposite sign "
+                              f"of the full model's (B scale {b_scale:.3g}); the dropped modes "
+                              "carry the DC response", stacklevel=2)
+        Br = b_scale * Br
+        Dr = (G - b_scale * Gm)[:, None]
+        if m.n_outputs == 1:
+            Dr = m.D.copy()  # exact already: s Gm + D = G
+    else:
+        Dr = (G - Gm)[:, None]
+    # balance each block so that its B entries have the same size (pure state scaling,
+    # poles untouched, keeps the Riccati well conditioned)
+    S = np.ones(k)
+    o = 0
+    for d in keep:
+        nb = len(d["_states"])
+        nrm = float(np.linalg.norm(Br[o:o + nb]))
+        if nrm > 0:
+            S[o:o + nb] = nrm
+        o += nb
+    Tz = T[:, idx] * S  # x ~ T z, z = S z'
+    Br = Br / S[:, None]
+    Cr = Cr * S
+    Ar = Ar / S[:, None] * S[None, :]
+    Q = m.default_process_cov()
+    Tzi = (Ti[idx] / S[:, None])
+    Qr = Tzi @ Q @ Tzi.T
+    Qr = 0.5 * (Qr + Qr.T)
+    Re = m.innovation_cov
+    if Re is None:
+        Re = 1e-6 * max(float(np.trace(Qr)), 1e-12) * np.eye(m.n_outputs)
+    K = innov = None
+    try:
+        import scipy.linalg
+
+        P = scipy.linalg.solve_discrete_are(Ar.T, Cr.T, Qr + 1e-14 * np.eye(k), Re)
+        innov = Cr @ P @ Cr.T + Re
+        K = Ar @ P @ Cr.T @ np.linalg.inv(innov)
+    except (np.linalg.LinAlgError, ValueError):
+        K = innov = None
+    fmt = [{"frequency_hz": d["frequency_hz"], "damping_ratio": d["damping_ratio"],
+            "peak_gain": d["peak_gain"]} for d in modes]
+    kept_f = {d["frequency_hz"] for d in keep}
+    meta = dict(m.meta)
+    meta["reduction"] = {
+        "method": "modal truncation", "n_full": m.n_states, "n_reduced": k,
+        "kept": [f for f in fmt if f["frequency_hz"] in kept_f],
+        "dropped": [f for f in fmt if f["frequency_hz"] not in kept_f],
+        "dominant_hz": None if dom is None else dom["frequency_hz"],
+        "f_min_hz": f_min_hz, "f_max_hz": f_max_frac * fny, "max_damping": max_damping,
+        "static_gain": static_gain, "b_scale": b_scale,
+        "dc_gain_full": G.tolist(),
+    }
+    meta["reduction_transform"] = Tz.tolist()
+    return TowerModel(A=Ar, B=Br, C=Cr, D=Dr, dt=m.dt, output_names=m.output_names,
+                      input_scale=m.input_scale, input_offset=m.input_offset,
+                      output_scale=m.output_scale, output_offset=m.output_offset,
+                      process_cov=Qr, innovation_cov=None if K is None else innov,
+                      K=K, turbine=m.turbine, input_name=m.input_name, meta=meta,
+                      source=(m.source + " (reduced)") if m.source else "")
