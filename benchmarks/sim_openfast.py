@@ -26,6 +26,7 @@ from scipy.signal import welch
 
 from towerwind.io import read_record
 from towerwind.sim import build_structure, modal_analysis, simulate, trim
+from towerwind.sysid.modal import fit_free_decay
 from towerwind.turbine import load_turbine
 from towerwind.wind import read_bts
 
@@ -52,29 +53,6 @@ PLUCKS = [  # README section 4: operating pluck, matrix pencil 3-30 s
     ("nrel-5mw", 18.0, 0.3408, 0.0838), ("windpact-1.5mw", 14.0, 0.3968, 0.0905),
     ("windpact-1.5mw", 18.0, 0.3945, 0.0842),
 ]
-
-
-def _damped_fit(t, x, f0):
-    """Least-squares damped sinusoid + offset: (f_n Hz, zeta)."""
-    from scipy.optimize import curve_fit
-
-    t = t - t[0]
-
-    def model(t, c, a, z, f, ph):
-        w = 2 * np.pi * f
-        return c + a * np.exp(-z * w * t) * np.cos(w * np.sqrt(1 - z * z) * t + ph)
-
-    best = None
-    for ph in np.linspace(0, 2 * np.pi, 8, endpoint=False):
-        try:
-            p, _ = curve_fit(model, t, x, p0=[x.mean(), np.ptp(x) / 2, 0.02, f0, ph],
-                             maxfev=20000)
-        except RuntimeError:
-            continue
-        r = float(np.sum((model(t, *p) - x) ** 2))
-        if best is None or r < best[0]:
-            best = (r, p)
-    return float(best[1][3]), abs(float(best[1][2]))
 
 
 def _peak(f, p, lo, hi):
@@ -117,8 +95,8 @@ def main() -> None:
         x0 = float(ref.TTDspFA.values[0])
         ds = simulate(name, None, duration=60.0, parked=True, aerodynamics=False,
                       initial_conditions={"TTDspFA": x0})
-        f, z = _damped_fit(ds.time.values, ds.TTDspFA.values, f_ref)
-        fr, zr = _damped_fit(ref.time.values[:6001], ref.TTDspFA.values[:6001], f_ref)
+        f, z = fit_free_decay(ds.time.values, ds.TTDspFA.values, f_ref)
+        fr, zr = fit_free_decay(ref.time.values[:6001], ref.TTDspFA.values[:6001], f_ref)
         model = build_structure(load_turbine(name))
         modes = modal_analysis(model)
         stats["free_decay"][name] = {"sim": [f, z], "openfast_fit": [fr, zr],
@@ -130,7 +108,7 @@ def main() -> None:
     for name, u, f_ref, z_ref in PLUCKS:
         ds = simulate(name, u, duration=30.0, initial_conditions={"TTDspFA": 0.0})
         s = ds.sel(time=slice(3.0, 30.0))
-        f, z = _damped_fit(s.time.values, s.TTDspFA.values, f_ref)
+        f, z = fit_free_decay(s.time.values, s.TTDspFA.values, f_ref)
         stats["pluck"].append({"turbine": name, "U": u, "sim": [f, z], "openfast": [f_ref, z_ref]})
         print("pluck", stats["pluck"][-1])
 

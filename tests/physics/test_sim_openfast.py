@@ -10,36 +10,13 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import curve_fit
 from scipy.signal import welch
 
 from towerwind.io import read_record
 from towerwind.sim import build_structure, modal_analysis, simulate
+from towerwind.sysid.modal import fit_free_decay
 from towerwind.turbine import load_turbine
 from towerwind.wind import read_bts
-
-
-def damped_fit(t, x, f0):
-    """Least-squares fit of c + A exp(-zeta w t) cos(w_d t + phi): (f_n Hz, zeta)."""
-    t = t - t[0]
-
-    def model(t, c, a, z, f, ph):
-        w = 2 * np.pi * f
-        return c + a * np.exp(-z * w * t) * np.cos(w * np.sqrt(1 - z * z) * t + ph)
-
-    best = None
-    for ph in np.linspace(0, 2 * np.pi, 8, endpoint=False):
-        try:
-            p, _ = curve_fit(model, t, x, p0=[x.mean(), np.ptp(x) / 2, 0.02, f0, ph],
-                             maxfev=20000)
-        except RuntimeError:
-            continue
-        r = float(np.sum((model(t, *p) - x) ** 2))
-        if best is None or r < best[0]:
-            best = (r, p)
-    assert best is not None
-    return float(best[1][3]), abs(float(best[1][2]))
-
 
 # --------------------------------------------------------------------------- modal truth
 FREE_DECAY = [  # README section 4: free decay, parked, aero off (matrix pencil)
@@ -56,10 +33,10 @@ def test_parked_free_decay(openfast_dir, name, case, f_fa, z_fa, f_ss, z_ss):
     ds = simulate(name, None, duration=60.0, parked=True, aerodynamics=False,
                   initial_conditions={"TTDspFA": x0, "TTDspSS": y0})
     assert float(ds.TTDspFA[0]) == pytest.approx(x0)
-    f, z = damped_fit(ds.time.values, ds.TTDspFA.values, f_fa)
+    f, z = fit_free_decay(ds.time.values, ds.TTDspFA.values, f_fa)
     assert f == pytest.approx(f_fa, rel=0.02)
     assert z == pytest.approx(z_fa, rel=0.30)
-    f, z = damped_fit(ds.time.values, ds.TTDspSS.values, f_ss)
+    f, z = fit_free_decay(ds.time.values, ds.TTDspSS.values, f_ss)
     assert f == pytest.approx(f_ss, rel=0.02)
     assert z == pytest.approx(z_ss, rel=0.30)
 
@@ -135,7 +112,7 @@ def test_operating_pluck_aeroelastic_damping(name, u, f_ref, z_ref):
     """Tower released from undeflected in steady wind: aerodynamic damping of the 1st FA mode."""
     ds = simulate(name, u, duration=30.0, initial_conditions={"TTDspFA": 0.0})
     s = ds.sel(time=slice(3.0, 30.0))
-    f, z = damped_fit(s.time.values, s.TTDspFA.values, f_ref)
+    f, z = fit_free_decay(s.time.values, s.TTDspFA.values, f_ref)
     assert f == pytest.approx(f_ref, rel=0.03)
     assert z == pytest.approx(z_ref, rel=0.30)
     assert z > 5 * 0.0132  # far above the structural damping: the rotor damps the tower

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["modes_of"]
+__all__ = ["fit_free_decay", "modes_of"]
 
 
 def modes_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, dt: float) -> list[dict]:
@@ -60,3 +60,54 @@ def modes_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, dt: float) -> list[dic
         md["participation"] = md["participation"] / total if total > 0 else 0.0
     modes.sort(key=lambda d: d["frequency_hz"])
     return modes
+
+
+def fit_free_decay(time, x, frequency_guess_hz: float) -> tuple[float, float]:
+    """Natural frequency and damping ratio of a free decay (pluck) record.
+
+    Least-squares fit of ``c + A exp(-zeta w t) cos(w sqrt(1 - zeta^2) t + phi)``
+    (``w = 2 pi f_n``), started from several phases so the fit cannot lock on a poor one.
+
+    Parameters
+    ----------
+    time : array_like (s)
+    x : array_like
+        The decaying signal (e.g. ``TTDspFA``, m).
+    frequency_guess_hz : float (Hz)
+        Starting value of the natural frequency.
+
+    Returns
+    -------
+    (float, float)
+        Natural frequency (Hz) and damping ratio (-).
+
+    Raises
+    ------
+    ConvergenceError
+        When no start converges.
+    """
+    from scipy.optimize import curve_fit
+
+    from towerwind.exceptions import ConvergenceError
+
+    t = np.asarray(time, dtype=float)
+    t = t - t[0]
+    x = np.asarray(x, dtype=float)
+
+    def model(t, c, a, z, f, ph):
+        w = 2 * np.pi * f
+        return c + a * np.exp(-z * w * t) * np.cos(w * np.sqrt(1 - z * z) * t + ph)
+
+    best = None
+    for ph in np.linspace(0, 2 * np.pi, 8, endpoint=False):
+        try:
+            p, _ = curve_fit(model, t, x, p0=[x.mean(), np.ptp(x) / 2, 0.02,
+                                              frequency_guess_hz, ph], maxfev=20000)
+        except RuntimeError:
+            continue
+        r = float(np.sum((model(t, *p) - x) ** 2))
+        if best is None or r < best[0]:
+            best = (r, p)
+    if best is None:
+        raise ConvergenceError("fit_free_decay: no damped-sinusoid fit converged")
+    return float(best[1][3]), abs(float(best[1][2]))
