@@ -285,3 +285,20 @@ def test_wind_metrics_of_an_offset_delayed_estimate():
     assert m["coherence_low"] > 0.99 and m["coherence_mid"] > 0.98
     assert m["wind_correlation"] < 1.0
     assert m["wind_rmse_mps"] > 0.3
+
+
+def test_wind_metrics_short_record_option():
+    """A record too short for the 0.02-0.1 Hz band raises by default, gives NaN on request."""
+    import math
+
+    from towerwind.evaluate.metrics import wind_metrics
+    from towerwind.exceptions import InputDataError
+
+    rng = np.random.default_rng(3)
+    true = 15 + np.cumsum(rng.normal(0, 0.05, 2000))
+    est = true + rng.normal(0, 0.1, true.size)
+    with pytest.raises(InputDataError):
+        wind_metrics(est, true, 0.01)
+    m = wind_metrics(est, true, 0.01, short_record="nan")
+    assert math.isnan(m["coherence_low"]) and 0 < m["coherence_mid"] <= 1
+    assert m["wind_rmse_mps"] == pytest.approx(0.1, rel=0.1)

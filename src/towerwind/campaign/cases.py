@@ -105,25 +105,6 @@ def _finite(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _wind_metrics(est: np.ndarray, true: np.ndarray, dt: float) -> dict[str, Any]:
-    """``wind_metrics``, but a coherence band a short case cannot resolve is None."""
-    from towerwind.evaluate import metrics as M
-    from towerwind.exceptions import InputDataError
-
-    out: dict[str, Any] = {
-        "wind_rmse_mps": M.rmse(est, true),
-        "wind_bias_mps": M.bias(est, true),
-        "wind_correlation": M.correlation(est, true),
-        "wind_lag_s": M.lag_seconds(est, true, dt),
-    }
-    for name, (lo, hi) in M.COHERENCE_BANDS_HZ.items():
-        try:
-            out[name] = M.band_coherence(est, true, dt, lo, hi)
-        except InputDataError:
-            out[name] = None
-    return out
-
-
 def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, *,
              nc_dir: str | None = None, key: str | None = None) -> list[dict[str, Any]]:
     """Run one case and return one row per method (plus the hub-anemometer baseline).
@@ -149,7 +130,7 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
         ``mean_wind_mps`` of the truth.
     """
     from towerwind import pipeline
-    from towerwind.evaluate.metrics import thrust_metrics
+    from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
 
     turbine = pipeline._turbine(cfg["turbine"])
     cal_path = Path(model_path).with_suffix("").as_posix() + ".calibration.json"
@@ -189,7 +170,7 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
         if wname not in est:
             continue
         row = dict(base, method=m)
-        row.update(_wind_metrics(est[wname].values[sel], truth_w, dt))
+        row.update(wind_metrics(est[wname].values[sel], truth_w, dt, short_record="nan"))
         if fname in est and truth_f is not None:
             row.update(thrust_metrics(est[fname].values[sel], truth_f))
         sps = est.attrs.get(f"samples_per_second_{m}")
@@ -197,7 +178,8 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
         rows.append(row)
     if "Wind1VelX" in est:
         row = dict(base, method="hub")
-        row.update(_wind_metrics(est["Wind1VelX"].values[sel], truth_w, dt))
+        row.update(wind_metrics(est["Wind1VelX"].values[sel], truth_w, dt,
+                                short_record="nan"))
         rows.append(row)
     for r in rows:
         for k, v in list(r.items()):

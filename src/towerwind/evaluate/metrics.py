@@ -479,7 +479,7 @@ def mean_comparison(effective, rotor_plane, hub_height_wind) -> dict[str, float]
     }
 
 
-def wind_metrics(est, true, dt) -> dict[str, float]:
+def wind_metrics(est, true, dt, *, short_record: str = "raise") -> dict[str, float]:
     """All wind-speed metrics of an estimate against its truth (keys of ``interfaces.md``).
 
     Parameters
@@ -490,6 +490,9 @@ def wind_metrics(est, true, dt) -> dict[str, float]:
         Reference wind speed on the same grid.
     dt : float (s)
         Sample interval.
+    short_record : {"raise", "nan"}
+        What a coherence band the record is too short to resolve gives: an
+        ``InputDataError`` (default) or NaN (campaigns of short cases).
 
     Returns
     -------
@@ -514,8 +517,15 @@ def wind_metrics(est, true, dt) -> dict[str, float]:
         "wind_correlation": correlation(est, true),
         "wind_lag_s": lag_seconds(est, true, dt),
     }
+    if short_record not in ("raise", "nan"):
+        raise TypeError(f"short_record must be 'raise' or 'nan', got {short_record!r}")
     for key, (lo, hi) in COHERENCE_BANDS_HZ.items():
-        out[key] = band_coherence(est, true, dt, lo, hi)
+        try:
+            out[key] = band_coherence(est, true, dt, lo, hi)
+        except InputDataError:
+            if short_record == "raise":
+                raise
+            out[key] = math.nan
     return out
 
 
