@@ -25,25 +25,24 @@ from numba import njit
 
 
 @njit(cache=True)
-def _inv_small(S, out):
-    """Invert the symmetric positive definite p x p matrix S into ``out`` (Gauss-Jordan)."""
-    p = S.shape[0]
-    if p == 1:
+def _inv_ws(S, out, a, m):
+    """Invert the leading m x m block of S into ``out`` using workspace ``a`` (no alloc)."""
+    if m == 1:
         out[0, 0] = 1.0 / S[0, 0]
         return
-    a = S.copy()
-    for i in range(p):
-        for j in range(p):
+    for i in range(m):
+        for j in range(m):
+            a[i, j] = S[i, j]
             out[i, j] = 1.0 if i == j else 0.0
-    for c in range(p):
+    for c in range(m):
         piv = c
         big = abs(a[c, c])
-        for r in range(c + 1, p):
+        for r in range(c + 1, m):
             if abs(a[r, c]) > big:
                 big = abs(a[r, c])
                 piv = r
         if piv != c:
-            for j in range(p):
+            for j in range(m):
                 t = a[c, j]
                 a[c, j] = a[piv, j]
                 a[piv, j] = t
@@ -51,16 +50,22 @@ def _inv_small(S, out):
                 out[c, j] = out[piv, j]
                 out[piv, j] = t
         d = 1.0 / a[c, c]
-        for j in range(p):
+        for j in range(m):
             a[c, j] *= d
             out[c, j] *= d
-        for r in range(p):
+        for r in range(m):
             if r != c:
                 f = a[r, c]
                 if f != 0.0:
-                    for j in range(p):
+                    for j in range(m):
                         a[r, j] -= f * a[c, j]
                         out[r, j] -= f * out[c, j]
+
+
+@njit(cache=True)
+def _inv_small(S, out):
+    """Invert the p x p matrix S into ``out`` (allocating form of :func:`_inv_ws`)."""
+    _inv_ws(S, out, np.empty_like(S), S.shape[0])
 
 
 # ---------------------------------------------------------------------------
@@ -80,6 +85,15 @@ def _inv_small(S, out):
 # recomputed; a dropout unfreezes them.
 
 _FREEZE_TOL = 1e-13
+
+
+@njit(cache=True)
+def _all_finite(y):
+    """True when no measurement of the sample is missing (NaN = dropout)."""
+    for i in range(y.shape[0]):
+        if not math.isfinite(y[i]):
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -184,10 +198,7 @@ def rls_step(const, work, y):
     PCt = work[w:w + n * p].reshape((n, p))
     w += n * p
     xp = work[w:w + n]  # reuse scratch (n * p >= n)
-    valid = True
-    for i in range(p):
-        if not math.isfinite(y[i]):
-            valid = False
+    valid = _all_finite(y)
     # (4.45) prediction without the input
     for i in range(n):
         acc = 0.0
@@ -282,15 +293,9 @@ def rls_step(const, work, y):
 @njit(cache=True)
 def rls_run(const, work, Y, F_out, flag_out):
     """Whole record: Y (T, p) scaled; writes F_hat (T,) and flags (T,) (1 = dropout)."""
-    T = Y.shape[0]
-    for k in range(T):
-        y = Y[k]
-        ok = True
-        for i in range(y.shape[0]):
-            if not math.isfinite(y[i]):
-                ok = False
-        F_out[k] = rls_step(const, work, y)
-        flag_out[k] = 0 if ok else 1
+    for k in range(Y.shape[0]):
+        F_out[k] = rls_step(const, work, Y[k])
+        flag_out[k] = 0 if _all_finite(Y[k]) else 1
 
 
 # ---------------------------------------------------------------------------
@@ -340,10 +345,7 @@ def akf_step(const, work, y):
     T2 = work[w:w + N * N].reshape((N, N))
     w += N * N
     PCt = work[w:w + N * p].reshape((N, p))
-    valid = True
-    for i in range(p):
-        if not math.isfinite(y[i]):
-            valid = False
+    valid = _all_finite(y)
     xu = np.empty(N)
     if valid:
         if work[ifro] == 0.0:
@@ -428,15 +430,9 @@ def akf_step(const, work, y):
 
 @njit(cache=True)
 def akf_run(const, work, Y, F_out, flag_out):
-    T = Y.shape[0]
-    for k in range(T):
-        y = Y[k]
-        ok = True
-        for i in range(y.shape[0]):
-            if not math.isfinite(y[i]):
-                ok = False
-        F_out[k] = akf_step(const, work, y)
-        flag_out[k] = 0 if ok else 1
+    for k in range(Y.shape[0]):
+        F_out[k] = akf_step(const, work, Y[k])
+        flag_out[k] = 0 if _all_finite(Y[k]) else 1
 
 
 # ---------------------------------------------------------------------------
@@ -748,44 +744,6 @@ def fused_sizes(n, p, naero):
     nconst = 9 + n * n + n + p * n + p + n * n + p * p + naero
     N = n + 3
     return nconst, N + N * N + 2 + _fused_scratch(n, p)
-
-
-@njit(cache=True)
-def _inv_ws(S, out, a, m):
-    """Invert the leading m x m block of S into ``out`` using workspace ``a`` (no alloc)."""
-    if m == 1:
-        out[0, 0] = 1.0 / S[0, 0]
-        return
-    for i in range(m):
-        for j in range(m):
-            a[i, j] = S[i, j]
-            out[i, j] = 1.0 if i == j else 0.0
-    for c in range(m):
-        piv = c
-        big = abs(a[c, c])
-        for r in range(c + 1, m):
-            if abs(a[r, c]) > big:
-                big = abs(a[r, c])
-                piv = r
-        if piv != c:
-            for j in range(m):
-                t = a[c, j]
-                a[c, j] = a[piv, j]
-                a[piv, j] = t
-                t = out[c, j]
-                out[c, j] = out[piv, j]
-                out[piv, j] = t
-        d = 1.0 / a[c, c]
-        for j in range(m):
-            a[c, j] *= d
-            out[c, j] *= d
-        for r in range(m):
-            if r != c:
-                f = a[r, c]
-                if f != 0.0:
-                    for j in range(m):
-                        a[r, j] -= f * a[c, j]
-                        out[r, j] -= f * out[c, j]
 
 
 @njit(cache=True)
