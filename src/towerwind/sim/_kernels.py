@@ -212,11 +212,7 @@ def _chol_solve(A, b, x):
 
 @njit(**_JIT)
 def _tower_radius(pw, z):
-    n = pw.tower_z.size
-    if z <= pw.tower_z[0]:
-        return pw.tower_r[0]
-    if z >= pw.tower_z[n - 1]:
-        return pw.tower_r[n - 1]
+    # np.interp holds the end values outside the table
     return np.interp(z, pw.tower_z, pw.tower_r)
 
 
@@ -515,11 +511,6 @@ def torque_law(pc, w_hss, pitch_cmd):
 @njit(**_JIT)
 def gain_schedule(pc, pitch):
     """Gain-schedule factor at ``pitch`` (rad), held constant outside the table."""
-    n = pc.gs_pitch.size
-    if pitch <= pc.gs_pitch[0]:
-        return pc.gs_factor[0]
-    if pitch >= pc.gs_pitch[n - 1]:
-        return pc.gs_factor[n - 1]
     return np.interp(pitch, pc.gs_pitch, pc.gs_factor)
 
 
