@@ -7,10 +7,11 @@ import time
 import numpy as np
 import pytest
 import scipy.linalg
+import xarray as xr
 
 from towerwind.estimate import AeroSurface, DynamicCorrection, TowerModel
 from towerwind.estimate import _kernels as kn
-from towerwind.estimate.fused import FusedEstimator
+from towerwind.estimate.fused import FusedEstimator, _row_ranges
 from towerwind.exceptions import ConfigurationError
 
 
@@ -23,6 +24,26 @@ def _model(dt=0.01):
                       output_names=("TTDspFA",), input_scale=1e5, input_offset=4.5e5,
                       output_scale=[0.05], output_offset=[0.27],
                       process_cov=1e-5 * np.eye(2), turbine="nrel-5mw")
+
+
+def _dense_model(dt=0.01, seed=3):
+    """Three tower-like modes seen through a random similarity: A is dense."""
+    rng = np.random.default_rng(seed)
+    n = 6
+    Ac = np.zeros((n, n))
+    Bc = np.zeros((n, 1))
+    for i, (f, z) in enumerate(((0.34, 0.05), (1.1, 0.1), (2.9, 0.02))):
+        w = 2 * np.pi * f
+        Ac[2 * i:2 * i + 2, 2 * i:2 * i + 2] = [[0.0, 1.0], [-w * w, -2 * z * w]]
+        Bc[2 * i + 1] = w * w / (i + 1)
+    M = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((1, n + 1))]]) * dt)
+    T = np.eye(n) + 0.3 * rng.normal(size=(n, n))
+    Ti = np.linalg.inv(T)
+    C = np.array([[1.0, 0.0, 1.0, 0.0, 1.0, 0.0]])
+    return TowerModel(A=Ti @ M[:n, :n] @ T, B=Ti @ M[:n, n:], C=C @ T, D=[[0.0]], dt=dt,
+                      output_names=("TTDspFA",), input_scale=1e5, input_offset=4.5e5,
+                      output_scale=[0.05], output_offset=[0.27],
+                      process_cov=Ti @ (1e-5 * np.eye(n)) @ Ti.T, turbine="nrel-5mw")
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +69,7 @@ def _twin_step(const, work, om_meas, y, pit, qgen):
     o += n * n
     Ry = const[o:o + p * p].reshape(p, p)
     o += p * p
+    o += 2 * n  # nonzero column ranges of A's rows (the twin uses A densely)
     ab = const[o:]
     J, Ng, eta = ab[2], ab[3], ab[4]
     N = n + 3
@@ -85,6 +107,60 @@ def _twin_step(const, work, om_meas, y, pit, qgen):
     s_new[0] = s[0] + dt * (Qa - Ng * qgen / eta) / J
     s_new[1:1 + n] = A @ s[1:1 + n] + B * Fs
     return s_new, Aj @ P @ Aj.T + Qf, s[iU]
+
+
+@pytest.fixture(scope="module")
+def fe_dense():
+    return FusedEstimator(_dense_model(), "nrel-5mw",
+                          surface=AeroSurface.from_turbine("nrel-5mw")).fit()
+
+
+def test_fused_runs_in_modal_coordinates_with_a_block_diagonal_a(fe_dense):
+    # the dense identified A becomes 2x2 blocks: each row touches at most 2 columns
+    n = fe_dense.model_.n_states
+    lo, hi = _row_ranges(fe_dense._A, fe_dense.model_.A)
+    assert np.all(hi - lo <= 2)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(fe_dense._A)),
+                               np.sort_complex(np.linalg.eigvals(fe_dense.model_.A)),
+                               atol=1e-12)
+    assert n == 6
+
+
+def test_modal_coordinates_do_not_change_the_estimates(fe_dense):
+    # the Kalman filter is invariant to a state similarity: the modal (sparse) run must
+    # equal the run in the model's own dense coordinates
+    rng = np.random.default_rng(5)
+    T = 4000
+    t = np.arange(T) * 0.01
+    ds = xr.Dataset({"TTDspFA": ("time", 0.27 + 0.02 * rng.normal(size=T), {"units": "m"}),
+                     "RotSpeed": ("time", 12.1 + 0.1 * rng.normal(size=T), {"units": "rpm"}),
+                     "BldPitch1": ("time", 8.0 + 0.5 * np.sin(t), {"units": "deg"}),
+                     "GenTq": ("time", np.full(T, 43.09), {"units": "kN-m"})},
+                    coords={"time": t})
+    dense = FusedEstimator(_dense_model(), "nrel-5mw", surface=fe_dense.surface_)
+    dense._modal = False
+    dense.fit()
+    assert np.count_nonzero(dense._A) == 36
+    a = fe_dense.run(ds)["RtVAvgxh_fused_est"].values
+    b = dense.run(ds)["RtVAvgxh_fused_est"].values
+    np.testing.assert_allclose(a, b, rtol=1e-9)
+
+
+def test_fused_kernel_matches_numpy_twin_dense_model(fe_dense):
+    # the sparse row loops of the kernel against the dense NumPy twin, 6 tower states
+    rng = np.random.default_rng(1)
+    om0 = 12.1 * np.pi / 30
+    fe_dense.reset(rotor_speed=om0, wind=13.0, pitch=np.radians(6.0))
+    N = fe_dense.model_.n_states + 3
+    for _ in range(100):
+        y = np.array([rng.normal()])
+        w_before = fe_dense._work.copy()
+        s_ref, P_ref, U_ref = _twin_step(fe_dense._const, w_before, om0, y, 0.1, 4.2e4)
+        U = kn.fused_step(fe_dense._const, fe_dense._work, om0, y, 0.1, 4.2e4)
+        assert U == pytest.approx(U_ref, rel=1e-10, abs=1e-10)
+        np.testing.assert_allclose(fe_dense._work[:N], s_ref, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(fe_dense._work[N:N + N * N].reshape(N, N), P_ref,
+                                   rtol=1e-8, atol=1e-14)
 
 
 def test_fused_kernel_matches_numpy_twin(fe):

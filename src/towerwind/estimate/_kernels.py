@@ -727,9 +727,9 @@ def rotor_ekf_run(const, work, om, pit, qgen, U_out, om_out):
 # (relative) wind, a random walk, and b a slow thrust-model bias (random walk,
 # in scaled thrust units). Measurements: rotor speed and the p tower outputs.
 # const: [dt, n, p, qom, qU, qb, rom, u_off, u_scale, A(n*n), B(n), C(p*n), D(p),
-#         Qx(n*n), Ry(p*p), aero block...]
-# work: [s(N), P(N*N), count, F_last, scratch]  with N = n + 3; the scratch holds
-# every temporary of a step, so a step allocates nothing.
+#         Qx(n*n), Ry(p*p), lo(n), hi(n), aero block...]  (lo/hi: nonzero columns of A's rows)
+# work: [s(N), P(N*N), count, F_last, scratch, y_in(p), x_corr(3)] with N = n + 3; the
+# scratch holds every temporary of a step, so a step allocates nothing.
 
 
 @njit(cache=True)
@@ -741,31 +741,17 @@ def _fused_scratch(n, p):
 
 @njit(cache=True)
 def fused_sizes(n, p, naero):
-    nconst = 9 + n * n + n + p * n + p + n * n + p * p + naero
+    nconst = 9 + n * n + n + p * n + p + n * n + p * p + 2 * n + naero
     N = n + 3
-    return nconst, N + N * N + 2 + _fused_scratch(n, p)
+    # [..., scratch, online input slot y (p), correction inputs (3)]
+    return nconst, N + N * N + 2 + _fused_scratch(n, p) + p + 3
 
 
 @njit(cache=True)
-def _kph(K, PHt, i, j, nk):
-    acc = 0.0
-    for q in range(nk):
-        acc += K[i, q] * PHt[j, q]
-    return acc
-
-
-@njit(cache=True)
-def fused_step(const, work, om_meas, y, pit, qgen):
-    """One EKF step (update with the sample, then predict); returns the wind U (m/s)."""
-    dt = const[0]
+def _fused_views(const, work):
+    """Typed views of the fused filter's constant and work buffers (made once per call)."""
     n = int(const[1])
     p = int(const[2])
-    qom = const[3]
-    qU = const[4]
-    qb = const[5]
-    rom = const[6]
-    u_off = const[7]
-    u_sc = const[8]
     o = 9
     A = const[o:o + n * n].reshape((n, n))
     o += n * n
@@ -779,15 +765,17 @@ def fused_step(const, work, om_meas, y, pit, qgen):
     o += n * n
     Ry = const[o:o + p * p].reshape((p, p))
     o += p * p
+    # nonzero column range [lo, hi) of each row of A: with a block-diagonal (modal) A
+    # the covariance prediction is O(n^2) instead of O(n^3)
+    lo = const[o:o + n]
+    hi = const[o + n:o + 2 * n]
+    o += 2 * n
     ab = const[o:]
-    J = ab[2]
-    Ng = ab[3]
-    eta = ab[4]
     N = n + 3
     nm = p + 1
     s = work[0:N]
     P = work[N:N + N * N].reshape((N, N))
-    # scratch views
+    aux = work[N + N * N:N + N * N + 2]  # [dropout count, last thrust]
     w = N + N * N + 2
     H = work[w:w + nm * N].reshape((nm, N))
     w += nm * N
@@ -813,6 +801,27 @@ def fused_step(const, work, om_meas, y, pit, qgen):
     T1 = work[w:w + N * N].reshape((N, N))
     w += N * N
     xt = work[w:w + n]
+    return (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K,
+            T1, xt)
+
+
+@njit(cache=True, error_model="numpy")
+def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si,
+                Wa, PHt, K, T1, xt, om_meas, y, pit, qgen):
+    dt = const[0]
+    n = A.shape[0]
+    p = C.shape[0]
+    qom = const[3]
+    qU = const[4]
+    qb = const[5]
+    rom = const[6]
+    u_off = const[7]
+    u_sc = const[8]
+    J = ab[2]
+    Ng = ab[3]
+    eta = ab[4]
+    N = n + 3
+    nm = p + 1
     iU = n + 1
     ib = n + 2
     om = s[0]
@@ -846,7 +855,7 @@ def fused_step(const, work, om_meas, y, pit, qgen):
         r += 1
     nk = r
     if nk < nm:
-        work[N + N * N] += 1.0
+        aux[0] += 1.0
     if nk > 0:
         for i in range(nm):
             for j in range(nm):
@@ -883,15 +892,15 @@ def fused_step(const, work, om_meas, y, pit, qgen):
             for j in range(nk):
                 acc += K[i, j] * e[j]
             s[i] += acc
-        # P = P - K (P H^T)^T (= the Joseph form for the optimal gain), kept symmetric
+        # P = P - K (P H^T)^T (= the Joseph form for the optimal gain); K PHt^T is
+        # symmetric, so the upper triangle is computed and mirrored
         for i in range(N):
             for j in range(i, N):
-                acc = 0.0
+                acc = P[i, j]
                 for q in range(nk):
-                    acc += K[i, q] * PHt[j, q]
-                v = 0.5 * (P[i, j] + P[j, i]) - 0.5 * (acc + _kph(K, PHt, j, i, nk))
-                P[i, j] = v
-                P[j, i] = v
+                    acc -= K[i, q] * PHt[j, q]
+                P[i, j] = acc
+                P[j, i] = acc
     om = s[0]
     U = s[iU]
     b = s[ib]
@@ -900,47 +909,56 @@ def fused_step(const, work, om_meas, y, pit, qgen):
         s[iU] = U
     F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = _aero(ab, U, om, pit)
     Fs = (F - u_off) / u_sc + b
-    work[N + N * N + 1] = u_off + u_sc * Fs
+    aux[1] = u_off + u_sc * Fs
     # prediction: P = Aj P Aj^T + Qf with the structured Jacobian
     #   Aj = [[a00, 0, a0U, 0], [bw, A, bU, B], [0, 0, 1, 0], [0, 0, 0, 1]]
     a00 = 1.0 + dt * dQ_dom / J
     a0U = dt * dQ_dU / J
+    bU = dF_dU / u_sc
     for i in range(n):
         xt[i] = B[i] * dF_dom / u_sc  # bw
-    for j in range(N):  # T1 = Aj P
+    for j in range(N):  # T1 = Aj P (row-wise; rows iU, ib of Aj are unit rows)
         T1[0, j] = a00 * P[0, j] + a0U * P[iU, j]
-        for i in range(n):
-            acc = xt[i] * P[0, j] + B[i] * (dF_dU / u_sc * P[iU, j] + P[ib, j])
-            for q in range(n):
-                acc += A[i, q] * P[1 + q, j]
-            T1[1 + i, j] = acc
         T1[iU, j] = P[iU, j]
         T1[ib, j] = P[ib, j]
-    for i in range(N):  # P = T1 Aj^T + Qf (symmetric: upper triangle, mirrored)
-        for j in range(i, N):
-            if j == 0:
-                acc = a00 * T1[i, 0] + a0U * T1[i, iU]
-            elif j <= n:
-                r = j - 1
-                acc = xt[r] * T1[i, 0] + B[r] * (dF_dU / u_sc * T1[i, iU] + T1[i, ib])
-                for q in range(n):
-                    acc += A[r, q] * T1[i, 1 + q]
-            else:
-                acc = T1[i, j]
-            if i == 0 and j == 0:
-                acc += qom
-            elif i == iU and j == iU:
-                acc += qU
-            elif i == ib and j == ib:
-                acc += qb
-            elif 1 <= i <= n and 1 <= j <= n:
-                acc += Qx[i - 1, j - 1]
-            P[i, j] = acc
-            P[j, i] = acc
+    for i in range(n):
+        xi = xt[i]
+        bi = B[i]
+        l0 = int(lo[i])
+        l1 = int(hi[i])
+        for j in range(N):
+            acc = xi * P[0, j] + bi * (bU * P[iU, j] + P[ib, j])
+            for q in range(l0, l1):
+                acc += A[i, q] * P[1 + q, j]
+            T1[1 + i, j] = acc
+    # P = T1 Aj^T + Qf: column j of Aj^T is row j of Aj; symmetric, upper triangle
+    for i in range(N):
+        P[i, 0] = a00 * T1[i, 0] + a0U * T1[i, iU]
+        P[i, iU] = T1[i, iU]
+        P[i, ib] = T1[i, ib]
+    for r in range(n):
+        xr = xt[r]
+        br = B[r]
+        l0 = int(lo[r])
+        l1 = int(hi[r])
+        for i in range(r + 2):  # rows 0 .. r+1 (upper triangle of column 1 + r)
+            acc = xr * T1[i, 0] + br * (bU * T1[i, iU] + T1[i, ib])
+            for q in range(l0, l1):
+                acc += A[r, q] * T1[i, 1 + q]
+            P[i, 1 + r] = acc
+    for i in range(N):  # mirror the upper triangle
+        for j in range(i + 1, N):
+            P[j, i] = P[i, j]
+    P[0, 0] += qom
+    P[iU, iU] += qU
+    P[ib, ib] += qb
+    for i in range(n):
+        for j in range(n):
+            P[1 + i, 1 + j] += Qx[i, j]
     # state prediction (after the covariance: xt is reused)
     for i in range(n):
         acc = B[i] * Fs
-        for j in range(n):
+        for j in range(int(lo[i]), int(hi[i])):
             acc += A[i, j] * s[1 + j]
         xt[i] = acc
     s[0] = om + dt * (Qa - Ng * qgen / eta) / J
@@ -950,14 +968,54 @@ def fused_step(const, work, om_meas, y, pit, qgen):
 
 
 @njit(cache=True)
+def fused_step(const, work, om_meas, y, pit, qgen):
+    """One EKF step (update with the sample, then predict); returns the wind U (m/s)."""
+    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K, T1,
+     xt) = _fused_views(const, work)
+    return _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk,
+                       S, Si, Wa, PHt, K, T1, xt, om_meas, y, pit, qgen)
+
+
+@njit(cache=True)
+def fused_online_step(oconst, work, om_meas, pit, qgen):
+    """The online step, one dispatch with two arrays (unboxing arrays dominates the call).
+
+    ``oconst`` = [fused const, correction const, n_work_fused, n_const_fused,
+    n_const_correction]; ``work`` = [fused work, correction work]. The scaled
+    measurement(s) are read from the input slot at the end of the fused work; with a
+    correction (n_const_correction > 0) it follows in the same call.
+    """
+    mo = oconst.shape[0]
+    nwf = int(oconst[mo - 3])
+    ncf = int(oconst[mo - 2])
+    ncc = int(oconst[mo - 1])
+    const = oconst[:ncf]
+    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K, T1,
+     xt) = _fused_views(const, work)
+    p = C.shape[0]
+    yin = work[nwf - p - 3:nwf - 3]
+    U = _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk,
+                    S, Si, Wa, PHt, K, T1, xt, om_meas, yin, pit, qgen)
+    if ncc == 0:
+        return U
+    xc = work[nwf - 3:nwf]
+    xc[0] = U
+    xc[1] = om_meas
+    xc[2] = pit
+    return correction_step(oconst[ncf:ncf + ncc], work[nwf:], U, xc)
+
+
+@njit(cache=True)
 def fused_run(const, work, om, Y, pit, qgen, U_out, F_out, flag_out):
-    n = int(const[1])
-    N = n + 3
+    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K, T1,
+     xt) = _fused_views(const, work)
     for k in range(om.shape[0]):
-        before = work[N + N * N]
-        U_out[k] = fused_step(const, work, om[k], Y[k], pit[k], qgen[k])
-        F_out[k] = work[N + N * N + 1]
-        flag_out[k] = 1 if work[N + N * N] > before else 0
+        before = aux[0]
+        U_out[k] = _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e,
+                               Rm, Rk, S, Si, Wa, PHt, K, T1, xt, om[k], Y[k], pit[k],
+                               qgen[k])
+        F_out[k] = aux[1]
+        flag_out[k] = 1 if aux[0] > before else 0
 
 
 # ---------------------------------------------------------------------------

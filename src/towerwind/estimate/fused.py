@@ -40,6 +40,45 @@ from towerwind.exceptions import ConfigurationError, InputDataError, NotOperatin
 
 __all__ = ["FUSED_DEFAULTS", "FusedEstimator"]
 
+_RPM = math.pi / 30.0
+_DEG = math.pi / 180.0
+
+
+def _modal_transform(A: np.ndarray, max_cond: float = 1e6) -> np.ndarray | None:
+    """Real modal transformation x = T z of ``A`` (block diagonal T^-1 A T), or None.
+
+    None when the eigenvector matrix is ill-conditioned (defective or nearly repeated
+    poles), where the similarity would cost accuracy; the filter then stays in the
+    model's own coordinates.
+    """
+    from towerwind.estimate.tower import _modal_blocks
+
+    if A.shape[0] < 3:
+        return None
+    T, _, _ = _modal_blocks(A)
+    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > max_cond:
+        return None
+    return T
+
+
+def _row_ranges(A: np.ndarray, A_orig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest column range [lo, hi) per row holding every entry of ``A`` that matters.
+
+    Entries below 1e-12 of the largest one (the off-block round-off of a modal
+    transformation) are dropped.
+    """
+    n = A.shape[0]
+    tol = 1e-12 * max(np.abs(A).max(), np.abs(A_orig).max(), 1e-300)
+    lo = np.zeros(n, dtype=int)
+    hi = np.full(n, n, dtype=int)
+    for i in range(n):
+        nz = np.nonzero(np.abs(A[i]) > tol)[0]
+        if nz.size:
+            lo[i], hi[i] = nz[0], nz[-1] + 1
+        else:
+            lo[i] = hi[i] = 0
+    return lo, hi
+
 #: Documented defaults (tuned on NREL 5MW s1403, see docs/estimate.md).
 FUSED_DEFAULTS: dict[str, float] = {
     "wind_noise": 0.3,  # m/s/sqrt(s): random-walk intensity of U
@@ -73,6 +112,9 @@ class FusedEstimator:
         pitch), or its :meth:`DynamicCorrection.to_dict` form; set by
         :meth:`calibrate` with ``dynamic=True``.
     """
+
+    #: Run in the tower model's modal coordinates (off only to test the equivalence).
+    _modal = True
 
     def __init__(self, model: Any = None, turbine: Any = None, *,
                  surface: AeroSurface | None = None, thrust_scale: float = 1.0,
@@ -200,17 +242,35 @@ class FusedEstimator:
         Ry = np.diag((sig / m.output_scale) ** 2)
         Qx = self._p("process_noise_scale") * m.default_process_cov()
         dt = m.dt
+        # The filter runs in the tower model's real modal coordinates (when they are
+        # well conditioned): the Kalman filter is invariant to a state similarity, and a
+        # block-diagonal A makes the covariance prediction O(n^2) instead of O(n^3).
+        Tm = _modal_transform(m.A) if self._modal else None
+        if Tm is None:
+            Tm = np.eye(n)
+        Ti = np.linalg.inv(Tm)
+        A = Ti @ m.A @ Tm
+        lo, hi = _row_ranges(A, m.A)
+        for i in range(n):
+            A[i, :lo[i]] = 0.0
+            A[i, hi[i]:] = 0.0
+        Bm = Ti @ m.B[:, 0]
+        Cm = m.C @ Tm
+        Qm = Ti @ Qx @ Ti.T
+        self._Ti = Ti
+        self._A = A
+        self._B = Bm
         c = np.concatenate([[dt, n, p, self._p("rotor_process_noise") ** 2 * dt,
                              self._p("wind_noise") ** 2 * dt, self._p("bias_noise") ** 2 * dt,
                              self._p("rotor_speed_noise") ** 2, m.input_offset, m.input_scale],
-                            m.A.ravel(), m.B[:, 0], m.C.ravel(), m.D[:, 0], Qx.ravel(),
-                            Ry.ravel(), ab])
+                            A.ravel(), Bm, Cm.ravel(), m.D[:, 0], 0.5 * (Qm + Qm.T).ravel(),
+                            Ry.ravel(), lo, hi, ab])
         nconst, nwork = kn.fused_sizes(n, p, ab.size)
         assert c.size == nconst
         self._const = c
         self._nwork = nwork
         self._ab = ab
-        self._ybuf = np.zeros(p)
+        self._iy = nwork - p - 3  # online input slot (see kn.fused_sizes)
         self._scalar = p == 1
         self._y0 = float(m.output_offset[0])
         self._yinv = 1.0 / float(m.output_scale[0])
@@ -226,7 +286,10 @@ class FusedEstimator:
                 raise ConfigurationError(f"correction inputs {tuple(corr.inputs)!r}: the fused "
                                          "estimator supplies (wind, RotSpeed, BldPitch1)")
         self.correction_ = corr
-        self._xc = np.zeros(3)
+        # the online step runs filter + correction in one kernel call on joint buffers
+        cc = corr._const if corr is not None else np.zeros(0)
+        self._ncw = corr._nwork if corr is not None else 0
+        self._oconst = np.concatenate([c, cc, [nwork, c.size, cc.size]])
         if ds is not None:
             self._check(ds)
         self.reset()
@@ -252,19 +315,17 @@ class FusedEstimator:
         N = n + 3
         F, _, _, _, _, _ = kn._aero(self._ab, U, om, pitch)
         Fs = (F - m.input_offset) / m.input_scale
-        w = np.zeros(self._nwork)
+        w = np.zeros(self._nwork + self._ncw)  # [filter | correction (zero = restarted)]
         w[0] = om
-        w[1:1 + n] = np.linalg.solve(np.eye(n) - m.A, m.B[:, 0] * Fs)
+        w[1:1 + n] = np.linalg.solve(np.eye(n) - self._A, self._B * Fs)
         w[n + 1] = U
         P = np.zeros((N, N))
         P[0, 0] = 1e-4
-        P[1:1 + n, 1:1 + n] = np.eye(n) * 1e-2
+        P[1:1 + n, 1:1 + n] = 1e-2 * (self._Ti @ self._Ti.T)  # 1e-2 I in the model's states
         P[n + 1, n + 1] = 4.0
         P[n + 2, n + 2] = 0.01
         w[N:N + N * N] = P.ravel()
         self._work = w
-        if self.correction_ is not None:
-            self.correction_.reset()
 
     def step(self, measurement: Any, rotor_speed_rpm: float, pitch_deg: float,
              generator_torque: float) -> float:
@@ -287,23 +348,16 @@ class FusedEstimator:
         if not rotor_speed_rpm > 0:
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
                                     "needs an operating rotor (> 0 rpm)")
-        yb = self._ybuf
-        if self._scalar and isinstance(measurement, float | int):
-            yb[0] = (measurement - self._y0) * self._yinv  # fast path: no array creation
+        w = self._work
+        if self._scalar and isinstance(measurement, (float, int)):
+            w[self._iy] = (measurement - self._y0) * self._yinv  # fast path: no array
         else:
             m = self.model_
-            yb[:] = ((np.atleast_1d(np.asarray(measurement, float)) - m.output_offset)
-                     / m.output_scale)
-        om = rotor_speed_rpm * math.pi / 30
-        pit = math.radians(pitch_deg)
-        U = kn.fused_step(self._const, self._work, om, yb, pit, float(generator_torque))
-        if self.correction_ is None:
-            return U
-        xc = self._xc
-        xc[0] = U
-        xc[1] = om
-        xc[2] = pit
-        return kn.correction_step(self.correction_._const, self.correction_._work, U, xc)
+            w[self._iy:self._iy + m.n_outputs] = (
+                (np.atleast_1d(np.asarray(measurement, float)) - m.output_offset)
+                / m.output_scale)
+        return kn.fused_online_step(self._oconst, w, rotor_speed_rpm * _RPM,
+                                    pitch_deg * _DEG, float(generator_torque))
 
     def run(self, ds: xr.Dataset, *, measurements: np.ndarray | None = None,
             rotor_speed: np.ndarray | None = None, prefix: str = "_fused") -> xr.Dataset:
