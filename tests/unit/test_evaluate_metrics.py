@@ -233,6 +233,21 @@ def test_coherence_spectrum_default_resolution_is_0p01_hz():
     assert np.allclose(c.values[1:], 1.0)
 
 
+def test_coherence_does_not_depend_on_float_noise_in_dt():
+    # a sample time read back from float time stamps (median of np.diff) is 0.01 - 1e-14:
+    # it must give the same segments, so the same band coherence, as 0.01 exactly
+    rng = np.random.default_rng(4)
+    n = 60001
+    x = rng.normal(size=n)
+    y = scipy.signal.lfilter([0.2], [1, -0.8], x) + rng.normal(size=n)
+    dt = float(np.median(np.diff(np.arange(n) * 0.01 + 60.0)))
+    assert dt != 0.01
+    a = band_coherence(x, y, 0.01, 0.1, 0.5)
+    b = band_coherence(x, y, dt, 0.1, 0.5)
+    assert a == pytest.approx(b, abs=1e-12)
+    assert coherence_spectrum(x, y, dt).attrs["nperseg"] == 10000
+
+
 def test_transfer_function_of_a_scaled_delay():
     rng = np.random.default_rng(31)
     dt, n, gain, delay = 0.05, 2**16, 0.8, 0.2

@@ -247,7 +247,11 @@ def _default_nperseg(n: int, dt: float, f_lowest: float) -> int:
     # band's lower edge clear of the mean (DC) leakage. The cap keeps at least 7
     # half-overlapping segments, since the coherence of independent signals is
     # biased upward by about 1/(number of segments).
-    wanted = int(math.ceil(2.0 / (f_lowest * dt)))
+    # The rounding tolerance keeps a sample time read back from float time stamps
+    # (0.00999999999999 s for 0.01 s) from adding a sample to the segment: that would
+    # change the number of half-overlapping segments of a typical record and move the
+    # band coherence by a few hundredths.
+    wanted = int(math.ceil(2.0 / (f_lowest * dt) * (1.0 - 1e-9)))
     return max(8, min(wanted, n // 4))
 
 
@@ -352,7 +356,9 @@ def band_coherence(est, true, dt, f_lo, f_hi, *, nperseg=None) -> float:
     e, t, dt, nperseg = _spectral_inputs(est, true, dt, nperseg, f_lo, "band_coherence")
     f, cxy = scipy.signal.coherence(e, t, fs=1.0 / dt, window="hann", nperseg=nperseg,
                                     detrend="constant")
-    band = (f >= f_lo) & (f <= f_hi)
+    # edges inclusive up to float noise in dt (a bin at 0.5 Hz stays in a 0.1-0.5 Hz band)
+    tol = 1e-6 / (nperseg * dt)
+    band = (f >= f_lo - tol) & (f <= f_hi + tol)
     if not band.any():
         raise InputDataError(
             f"band_coherence: no Welch bin in {f_lo}-{f_hi} Hz (resolution "
