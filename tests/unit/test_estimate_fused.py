@@ -93,6 +93,8 @@ def _twin_step(const, work, om_meas, y, pit, qgen):
     IKH = np.eye(N) - K @ H
     P = IKH @ P @ IKH.T + K @ R @ K.T
     s[iU] = max(s[iU], 0.5)
+    if s[0] > 1e-3:  # operating branch: lambda >= STALL_MARGIN * stall-side tip-speed ratio
+        s[iU] = min(s[iU], s[0] * ab[0] / (kn.STALL_MARGIN * kn.stall_tsr(ab, pit)))
     F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = kn._aero(ab, s[iU], s[0], pit)
     Fs = (F - u_off) / u_sc + s[ib]
     Aj = np.eye(N)

@@ -640,6 +640,28 @@ def _aero(ab, U, om, pit):
 
 
 @njit(cache=True)
+def stall_tsr(ab, pit):
+    """Tip-speed ratio of the torque maximum at pitch ``pit`` (rad), from the aero block."""
+    nx = int(ab[7 + 2])
+    ny = int(ab[7 + 5])
+    o = 7 + 2 * (6 + nx * ny)
+    nb = int(ab[o])
+    f = (pit - ab[o + 1]) / ab[o + 2]
+    if f <= 0.0:
+        return ab[o + 3]
+    if f >= nb - 1:
+        return ab[o + 3 + nb - 1]
+    i = int(f)
+    t = f - i
+    return (1.0 - t) * ab[o + 3 + i] + t * ab[o + 4 + i]
+
+
+#: The fused wind is held on the operating branch: lambda >= STALL_MARGIN * stall_tsr
+#: (a margin, so that strong gusts near the torque peak are not clipped).
+STALL_MARGIN = 0.8
+
+
+@njit(cache=True)
 def aero_size(ntab_ct, ntab_cq):
     return 7 + ntab_ct + ntab_cq
 
@@ -907,6 +929,13 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
     if U < 0.5:
         U = 0.5
         s[iU] = U
+    if om > 1e-3:
+        # the same torque and thrust recur deep in stall at a much higher wind: a large
+        # innovation must not carry the state onto that branch (it would stay there)
+        Umax = om * ab[0] / (STALL_MARGIN * stall_tsr(ab, pit))
+        if U > Umax:
+            U = Umax
+            s[iU] = U
     F, Qa, dF_dU, dF_dom, dQ_dU, dQ_dom = _aero(ab, U, om, pit)
     Fs = (F - u_off) / u_sc + b
     aux[1] = u_off + u_sc * Fs

@@ -303,9 +303,45 @@ class FusedEstimator:
         self.model_.check_compatible(dt=dt, turbine=ds.attrs.get("turbine"),
                                      source=str(ds.attrs.get("source", "record")))
 
+    def steady_wind(self, rotor_speed: float, pitch: float,
+                    generator_torque: float) -> float | None:
+        """Wind (m/s) of the steady torque balance on the operating branch, or None.
+
+        Q_a(U, Omega, beta) = N Q_g / eta with lambda above the stall-side limit
+        (:meth:`AeroSurface.stall_tsr`); rotor speed in rad/s, pitch in rad, generator
+        torque in N m on the high-speed shaft. None when there is no such wind (rotor
+        not turning, no or negative generator torque).
+        """
+        ab = self._ab
+        om = float(rotor_speed)
+        if not (om > 1e-3 and math.isfinite(generator_torque) and generator_torque > 0
+                and math.isfinite(pitch)):
+            return None
+        lam_lo = kn.stall_tsr(ab, float(pitch))
+        lam = np.linspace(lam_lo, float(self.surface_.tsr[-1]), 600)
+        U = np.ascontiguousarray(om * ab[0] / lam)
+        F = np.empty(lam.size)
+        Q = np.empty(lam.size)
+        kn.aero_loads_run(ab, U, np.full(lam.size, om), np.full(lam.size, float(pitch)), F, Q)
+        need = ab[3] * generator_torque / ab[4]
+        # Q falls with lambda on this branch (the wind falls): the first sign change
+        below = np.nonzero(Q <= need)[0]
+        if below.size == 0 or below[0] == 0:
+            return None
+        i = below[0]
+        w = (Q[i - 1] - need) / (Q[i - 1] - Q[i])
+        return float(U[i - 1] + w * (U[i] - U[i - 1]))
+
     def reset(self, rotor_speed: float | None = None, wind: float | None = None,
               pitch: float = 0.0) -> None:
-        """Restart at rotor speed (rad/s), wind (m/s) and pitch (rad), tower in equilibrium."""
+        """Restart at rotor speed (rad/s), wind (m/s) and pitch (rad), tower in equilibrium.
+
+        Without ``wind`` the filter starts at the turbine's rated wind and, in
+        :meth:`step`, restarts at the first sample from the wind of its steady torque
+        balance (:meth:`steady_wind`) when there is one; :meth:`run` does the same with
+        the record's first sample.
+        """
+        self._start_pending = wind is None
         t = self.turbine_
         m = self.model_
         om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
@@ -348,6 +384,8 @@ class FusedEstimator:
         if not rotor_speed_rpm > 0:
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
                                     "needs an operating rotor (> 0 rpm)")
+        if self._start_pending:
+            self._start(rotor_speed_rpm * _RPM, pitch_deg * _DEG, float(generator_torque))
         w = self._work
         if self._scalar and isinstance(measurement, (float, int)):
             w[self._iy] = (measurement - self._y0) * self._yinv  # fast path: no array
@@ -358,6 +396,11 @@ class FusedEstimator:
                 / m.output_scale)
         return kn.fused_online_step(self._oconst, w, rotor_speed_rpm * _RPM,
                                     pitch_deg * _DEG, float(generator_torque))
+
+    def _start(self, om: float, pit: float, qg: float) -> None:
+        U0 = self.steady_wind(om, pit, qg)
+        self.reset(rotor_speed=om, wind=U0, pitch=pit)
+        self._start_pending = False
 
     def run(self, ds: xr.Dataset, *, measurements: np.ndarray | None = None,
             rotor_speed: np.ndarray | None = None, prefix: str = "_fused") -> xr.Dataset:
@@ -385,8 +428,12 @@ class FusedEstimator:
         qg = generator_torque_lss(ds)
         if om.size != Ys.shape[0]:
             raise InputDataError("measurement and record lengths differ")
-        # start from the turbine's rated wind, never from a truth channel
-        self.reset(rotor_speed=float(om[0]) if om[0] > 0 else None, pitch=float(pit[0]))
+        # start from the steady torque balance of the first sample (rated wind when it
+        # has none), never from a truth channel
+        if om[0] > 0:
+            self._start(float(om[0]), float(pit[0]), float(qg[0]))
+        else:
+            self.reset(pitch=float(pit[0]))
         T = om.size
         U = np.empty(T)
         F = np.empty(T)

@@ -170,6 +170,19 @@ class AeroSurface:
         return 0.5 * rho * math.pi * self.tip_radius**3 * U**2 * self.torque_coefficient(
             lam, pitch_deg)
 
+    def stall_tsr(self, pitch_deg: Any, *, dtsr: float = 0.005) -> np.ndarray:
+        """Tip-speed ratio of the torque maximum, argmax_lambda C_Q(lambda, beta) (-).
+
+        At a given rotor speed and pitch the aerodynamic torque reaches the same value
+        twice as the wind rises: on the operating branch (lambda above this value, the
+        torque grows with the wind) and again deep in stall (below it). A rotor-based
+        estimator must stay on the operating branch.
+        """
+        lam = np.arange(self.tsr[0], self.tsr[-1] + 1e-9, dtsr)
+        bet = np.atleast_1d(np.asarray(pitch_deg, float))
+        cq = self._cq(lam, np.clip(bet, self.pitch_deg[0], self.pitch_deg[-1]))  # (lam, bet)
+        return lam[np.argmax(cq, axis=0)].reshape(np.shape(pitch_deg))
+
     def regular_tables(self, *, dtsr: float = 0.02, dpitch_deg: float = 0.25
                        ) -> tuple[np.ndarray, np.ndarray]:
         """Packed C_T and C_Q tables on a fine regular (pitch rad, lambda) grid (kernels)."""

@@ -35,7 +35,8 @@ ROSCO_CONSTANTS: dict[str, float] = {"L_over_R": 6.0, "TI": 0.18, "R_m": 0.02, "
 
 def aero_block(surface: AeroSurface, turbine: Any, *, air_density: float | None = None,
                thrust_scale: float = 1.0, torque_scale: float = 1.0) -> np.ndarray:
-    """Pack radius, density, inertia, gearbox and the C_T/C_Q tables for the kernels.
+    """Pack radius, density, inertia, gearbox, the C_T/C_Q tables and the stall-side
+    tip-speed ratio per pitch (:meth:`AeroSurface.stall_tsr`) for the kernels.
 
     Parameters
     ----------
@@ -51,8 +52,13 @@ def aero_block(surface: AeroSurface, turbine: Any, *, air_density: float | None 
     J = dtr.rotor_inertia + N**2 * dtr.generator_inertia
     rho = turbine.air_density if air_density is None else float(air_density)
     ct, cq = surface.regular_tables()
+    # stall-side limit of the operating branch, on a regular pitch grid (rad)
+    dpb = 0.5
+    bet = np.arange(surface.pitch_deg[0], surface.pitch_deg[-1] + 1e-9, dpb)
+    stall = np.concatenate([[bet.size, math.radians(bet[0]), math.radians(dpb)],
+                            surface.stall_tsr(bet)])
     return np.concatenate([[surface.tip_radius, rho, J, N, dtr.gearbox_efficiency,
-                            thrust_scale, torque_scale], ct, cq])
+                            thrust_scale, torque_scale], ct, cq, stall])
 
 
 def generator_torque_lss(ds: xr.Dataset) -> np.ndarray:
