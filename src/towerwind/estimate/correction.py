@@ -11,7 +11,7 @@ linear filter that maps the estimator's own signals to that reference:
     \\hat U^{c}_k = \\hat U_k + \\sum_i \\sum_j c_{ij} \\, (x_i[k] - x_i[k - L_j])
 
 with x = (estimate U, rotor speed Omega, blade pitch beta) by default and lags
-L_j = 0.05 ... 1.6 s. Only *increments* enter, so the correction has zero static
+L_j = 0.02 ... 1.6 s. Only *increments* enter, so the correction has zero static
 gain: the mean stays that of the physics-based estimator (its calibration is the
 thrust/torque scale factors), which is what keeps it usable at other mean wind
 speeds. The coefficients are a least-squares fit of ``truth - U`` on the increments
@@ -36,7 +36,8 @@ __all__ = ["DEFAULT_CORRECTION_INPUTS", "DEFAULT_CORRECTION_LAGS_S", "DynamicCor
 #: (rad/s) and blade pitch (rad).
 DEFAULT_CORRECTION_INPUTS: tuple[str, ...] = ("wind", "RotSpeed", "BldPitch1")
 #: Lags (s) of the increments x[k] - x[k - L].
-DEFAULT_CORRECTION_LAGS_S: tuple[float, ...] = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+#: At a sample time above 0.02 s the default lags shorter than one sample are left out.
+DEFAULT_CORRECTION_LAGS_S: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
 
 
 class DynamicCorrection:
@@ -80,6 +81,8 @@ class DynamicCorrection:
         if lags.size == 0 or np.any(~np.isfinite(lags)) or np.any(lags <= 0):
             raise ConfigurationError(f"lags_s must be positive seconds, got {self.lags_s!r}")
         L = np.rint(lags / dt).astype(np.int64)
+        if self.lags_s is DEFAULT_CORRECTION_LAGS_S:
+            L = np.unique(L[L >= 1])
         if np.any(L < 1):
             raise ConfigurationError(f"lags_s {self.lags_s!r} has a lag shorter than one "
                                      f"sample (dt = {dt} s)")
