@@ -115,12 +115,21 @@ def main() -> None:
     ds["RotSpeed"] = ("time", np.full(T, 12.1), {"units": "rpm"})
     ds["BldPitch1"] = ("time", np.full(T, 8.0), {"units": "deg"})
     ds["GenTq"] = ("time", np.full(T, 43.09), {"units": "kN-m"})
-    fe = FusedEstimator(m, "nrel-5mw", surface=surf).fit()
-    fe.run(ds.isel(time=slice(0, 1000)))
-    t0 = time.perf_counter()
-    fe.run(ds)
-    el = time.perf_counter() - t0
-    print(f"  fused     n={m.n_states}: {el:.2f} s  ({T / el / 1e6:.2f} M samples/s)")
+    # the identified 5 MW deflection models have n = 6-8 states, the WindPACT ones 4-6
+    X = np.column_stack([np.full(5000, 12.0), np.full(5000, 1.27), np.full(5000, 0.14)])
+    X += 0.01 * rng.standard_normal(X.shape)
+    dc = DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.01 * X[:, 1], 0.01)
+    for modes in (3, 4, 5):
+        mm = modal_model(modes)
+        for name, corr in (("fused", None), ("fused-dyn", dc)):
+            fe = FusedEstimator(mm, "nrel-5mw", surface=surf, correction=corr).fit()
+            fe.run(ds.isel(time=slice(0, 1000)))
+            el = np.inf
+            for _ in range(2):  # best of 2: the machine is shared
+                t0 = time.perf_counter()
+                fe.run(ds)
+                el = min(el, time.perf_counter() - t0)
+            print(f"  {name:9s} n={mm.n_states}: {el:.2f} s  ({T / el / 1e6:.2f} M samples/s)")
     print("== inverse thrust -> wind, per sample ==")
     n = 200_000
     U = rng.uniform(8, 24, n)

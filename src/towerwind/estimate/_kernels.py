@@ -801,7 +801,7 @@ def _fused_views(const, work):
     w = N + N * N + 2
     H = work[w:w + nm * N].reshape((nm, N))
     w += nm * N
-    ym = work[w:w + nm]  # row index into Rm of each kept measurement
+    ym = work[w:w + 2 * nm]  # [row index into Rm, first and last+1 nonzero column of H]
     w += 2 * nm
     e = work[w:w + nm]
     w += nm
@@ -861,6 +861,7 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
         H[r, 0] = 1.0
         e[r] = om_meas - om
         ym[r] = 0.0  # row index 0 of Rm
+        ym[nm + r] = 0.0  # H row r is nonzero in column 0 only
         r += 1
     for i in range(p):
         if not math.isfinite(y[i]):
@@ -874,6 +875,7 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
         H[r, ib] = D[i]
         e[r] = y[i] - acc
         ym[r] = 1.0 + i  # row index of Rm
+        ym[nm + r] = 1.0 if D[i] == 0.0 else 2.0  # columns 1..n (a deflection) or all
         r += 1
     nk = r
     if nk < nm:
@@ -889,17 +891,23 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
         for i in range(nk):
             for j in range(nk):
                 Rk[i, j] = Rm[int(ym[i]), int(ym[j])]
-        # PHt = P H^T, S = H PHt + Rk
-        for i in range(N):
-            for j in range(nk):
+        # PHt = P H^T, S = H PHt + Rk, over the nonzero columns of each H row only
+        for j in range(nk):
+            kind = ym[nm + j]
+            q0 = 0 if kind != 1.0 else 1
+            q1 = 1 if kind == 0.0 else (n + 1 if kind == 1.0 else N)
+            for i in range(N):
                 acc = 0.0
-                for q in range(N):
+                for q in range(q0, q1):
                     acc += P[i, q] * H[j, q]
                 PHt[i, j] = acc
         for i in range(nk):
+            kind = ym[nm + i]
+            q0 = 0 if kind != 1.0 else 1
+            q1 = 1 if kind == 0.0 else (n + 1 if kind == 1.0 else N)
             for j in range(nk):
                 acc = Rk[i, j]
-                for q in range(N):
+                for q in range(q0, q1):
                     acc += H[i, q] * PHt[q, j]
                 S[i, j] = acc
         _inv_ws(S, Si, Wa, nk)
@@ -955,11 +963,18 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
         bi = B[i]
         l0 = int(lo[i])
         l1 = int(hi[i])
-        for j in range(N):
-            acc = xi * P[0, j] + bi * (bU * P[iU, j] + P[ib, j])
-            for q in range(l0, l1):
-                acc += A[i, q] * P[1 + q, j]
-            T1[1 + i, j] = acc
+        if l1 - l0 == 2:  # a 2x2 modal block: unrolled (the common case)
+            a0 = A[i, l0]
+            a1 = A[i, l0 + 1]
+            for j in range(N):
+                T1[1 + i, j] = (xi * P[0, j] + bi * (bU * P[iU, j] + P[ib, j])
+                                + a0 * P[1 + l0, j] + a1 * P[2 + l0, j])
+        else:
+            for j in range(N):
+                acc = xi * P[0, j] + bi * (bU * P[iU, j] + P[ib, j])
+                for q in range(l0, l1):
+                    acc += A[i, q] * P[1 + q, j]
+                T1[1 + i, j] = acc
     # P = T1 Aj^T + Qf: column j of Aj^T is row j of Aj; symmetric, upper triangle
     for i in range(N):
         P[i, 0] = a00 * T1[i, 0] + a0U * T1[i, iU]
@@ -970,11 +985,18 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
         br = B[r]
         l0 = int(lo[r])
         l1 = int(hi[r])
-        for i in range(r + 2):  # rows 0 .. r+1 (upper triangle of column 1 + r)
-            acc = xr * T1[i, 0] + br * (bU * T1[i, iU] + T1[i, ib])
-            for q in range(l0, l1):
-                acc += A[r, q] * T1[i, 1 + q]
-            P[i, 1 + r] = acc
+        if l1 - l0 == 2:
+            a0 = A[r, l0]
+            a1 = A[r, l0 + 1]
+            for i in range(r + 2):  # rows 0 .. r+1 (upper triangle of column 1 + r)
+                P[i, 1 + r] = (xr * T1[i, 0] + br * (bU * T1[i, iU] + T1[i, ib])
+                               + a0 * T1[i, 1 + l0] + a1 * T1[i, 2 + l0])
+        else:
+            for i in range(r + 2):
+                acc = xr * T1[i, 0] + br * (bU * T1[i, iU] + T1[i, ib])
+                for q in range(l0, l1):
+                    acc += A[r, q] * T1[i, 1 + q]
+                P[i, 1 + r] = acc
     for i in range(N):  # mirror the upper triangle
         for j in range(i + 1, N):
             P[j, i] = P[i, j]
