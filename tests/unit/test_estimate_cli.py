@@ -68,3 +68,37 @@ def test_model_of_another_turbine_is_refused(files: Path):
                             "--out", str(files / "x.nc")])
     assert r.exit_code != 0
     assert "windpact-1.5mw" in str(r.exception) + r.output
+
+
+def test_calibration_on_a_lidar_record_without_load_channels(files: Path):
+    # a field record: no RtAeroFxh / RtAeroMxh, the reference wind in a lidar channel
+    from towerwind.io import read_record
+
+    runner = CliRunner()
+    if not (files / "tower.json").is_file():
+        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
+                            "--out", str(files / "tower.json")])
+    field = read_record(files / "ident.nc").drop_vars(["RtAeroFxh", "RtAeroMxh"])
+    write_record(field.rename({"RtVAvgxh": "LidarREWS"}), files / "lidar.nc")
+    r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
+                            "--model", str(files / "tower.json"),
+                            "--calibration-record", str(files / "lidar.nc"),
+                            "--wind-reference", "LidarREWS", "--t-min", "30",
+                            "--out", str(files / "est_lidar.nc"), "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output[r.output.index("{"):])
+    cal = out["calibration"]
+    assert cal["wind_reference"] == "LidarREWS"
+    assert "static gain" in cal["thrust_scale_source"]
+    assert "drivetrain" in cal["torque_scale_source"]
+    # the simulator's loads are the BEM's own: the scales come out close to 1
+    assert cal["thrust_scale"] == pytest.approx(1.0, abs=0.05)
+    assert cal["torque_scale"] == pytest.approx(1.0, abs=0.05)
+    best = out["methods"]["fused-dyn"]
+    assert best["wind_rmse_mps"] < 0.6 * out["baselines"]["hub_anemometer"]["wind_rmse_mps"]
+    r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
+                            "--model", str(files / "tower.json"),
+                            "--calibration-record", str(files / "lidar.nc"),
+                            "--out", str(files / "x.nc")])
+    assert r.exit_code != 0
+    assert "RtVAvgxh" in str(r.exception) + r.output

@@ -30,9 +30,14 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", help="Seed of the sensor noise"),
         calibration_record: Path = typer.Option(
             None, "--calibration-record",
-            help="Record with known RtAeroFxh/RtAeroMxh and RtVAvgxh (or lidar) to calibrate "
-                 "the BEM thrust/torque scale and (with --model) the dynamic correction of "
-                 "fused-dyn; default: uncalibrated"),
+            help="Record with a known rotor-effective wind (RtVAvgxh, or a lidar: "
+                 "--wind-reference) to calibrate the BEM thrust/torque scale and (with "
+                 "--model) the dynamic correction of fused-dyn; default: uncalibrated"),
+        wind_reference: str = typer.Option(
+            "RtVAvgxh", "--wind-reference",
+            help="Channel of the calibration record with the reference rotor-effective wind "
+                 "(m/s), e.g. a lidar's; without RtAeroFxh/RtAeroMxh the thrust and torque "
+                 "scales come from the tower model's static gain and the drivetrain balance"),
         out: Path = typer.Option(..., "--out", help="Output .nc or .parquet"),
         json_: bool = typer.Option(False, "--json", help="Print metrics as JSON"),
     ) -> None:
@@ -65,7 +70,7 @@ def register(app: typer.Typer) -> None:
             cal_ds = read_record(calibration_record)
             if tm is not None:
                 cal_ds = record_at_dt(cal_ds, tm.dt)
-            cal = calibrate(surf, cal_ds, turbine=t, model=tm,
+            cal = calibrate(surf, cal_ds, turbine=t, model=tm, wind_channel=wind_reference,
                             noise=noise, seed=seed + 1)
         if not method:
             method = ["fused-dyn" if cal is not None and tm is not None else "fused"]

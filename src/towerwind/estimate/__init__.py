@@ -13,6 +13,7 @@ from towerwind.estimate.inverse_aero import (
     InverseAero,
     NeuralInverse,
     TableInverse,
+    calibrate_scales,
     calibrate_thrust_scale,
     load_inverse,
 )
@@ -32,6 +33,7 @@ __all__ = [
     "ThrustEstimator",
     "TowerModel",
     "UnobservableMeanWarning",
+    "calibrate_scales",
     "calibrate_thrust_scale",
     "default_measurement_noise",
     "load_inverse",

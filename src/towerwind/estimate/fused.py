@@ -155,9 +155,12 @@ class FusedEstimator:
                   noise: dict[str, float] | None = None, seed: int = 1) -> FusedEstimator:
         """Calibrate on a training record with a known rotor-averaged wind.
 
-        1. Thrust and torque scale factors of the BEM surface: least squares of
+        1. Thrust and torque scale factors of the BEM surface
+           (:func:`~towerwind.estimate.inverse_aero.calibrate_scales`): least squares of
            ``RtAeroFxh`` and ``RtAeroMxh`` against the BEM loads at the record's
-           reference wind (simulation or lidar), rotor speed and pitch.
+           reference wind (simulation or lidar), rotor speed and pitch; without those
+           channels (field data), the thrust from the tower model's static gain and the
+           torque from the drivetrain balance.
         2. With ``dynamic=True`` also the :class:`DynamicCorrection`: the calibrated
            filter is run over the record (tower channels with seeded sensor noise,
            default per channel: 1 mm, 0.08 m/s^2, 100 kN m) and the correction of its
@@ -184,24 +187,18 @@ class FusedEstimator:
         FusedEstimator
             self, refitted.
         """
-        from towerwind.estimate.inverse_aero import calibrate_thrust_scale
-        from towerwind.io import channel_si, require_channels
+        from towerwind.estimate.inverse_aero import calibrate_scales
+        from towerwind.io import channel_si
         from towerwind.turbine import Turbine, load_turbine
 
         t = self.turbine if isinstance(self.turbine, Turbine) else load_turbine(self.turbine)
         surf = self.surface or AeroSurface.from_turbine(t)
         self.surface = surf
-        self.thrust_scale = calibrate_thrust_scale(surf, ds, wind_channel=wind_channel,
-                                                   t_min=t_min, air_density=self.air_density)
-        require_channels(ds, ["RtAeroMxh"])
-        m = ds["time"].values >= t_min
-        U = channel_si(ds, wind_channel)[m]
-        om = channel_si(ds, "RotSpeed")[m]
-        b = np.degrees(channel_si(ds, "BldPitch1")[m])
-        Q = channel_si(ds, "RtAeroMxh")[m]
-        Qb = surf.torque(U, om, b, air_density=self.air_density)
-        ok = np.isfinite(Qb) & np.isfinite(Q) & (om > 1e-3)
-        self.torque_scale = float(np.dot(Qb[ok], Q[ok]) / np.dot(Qb[ok], Qb[ok]))
+        sc = calibrate_scales(surf, ds, turbine=t, model=self.model, wind_channel=wind_channel,
+                              t_min=t_min, air_density=self.air_density)
+        self.thrust_scale = sc["thrust_scale"]
+        self.torque_scale = sc["torque_scale"]
+        self.calibration_sources_ = {k: v for k, v in sc.items() if not k.endswith("_scale")}
         self.correction = None
         self.fit()
         if dynamic:

@@ -46,6 +46,7 @@ __all__ = [
     "InverseAero",
     "NeuralInverse",
     "TableInverse",
+    "calibrate_scales",
     "calibrate_thrust_scale",
     "load_inverse",
 ]
@@ -653,3 +654,140 @@ def calibrate_thrust_scale(surface: AeroSurface, ds: xr.Dataset, *,
                              "samples to calibrate the thrust")
     Fb = surface.thrust(U[ok], om[ok], b[ok], air_density=air_density)
     return float(np.dot(Fb, F[ok]) / np.dot(Fb, Fb))
+
+
+#: Zero-phase low-pass corners (Hz) of the load-free calibration (offline, so both the
+#: measured and the BEM series are filtered alike): the tower's static thrust only holds
+#: well below its first mode, the drivetrain torque balance needs a smoothed derivative.
+CALIBRATION_LOWPASS_HZ: dict[str, float] = {"thrust": 0.05, "torque": 0.5}
+
+
+def _lowpass(x: np.ndarray, fc: float, dt: float) -> np.ndarray:
+    import scipy.signal
+
+    sos = scipy.signal.butter(2, fc, fs=1.0 / dt, output="sos")
+    return scipy.signal.sosfiltfilt(sos, x)
+
+
+def calibrate_scales(surface: AeroSurface, ds: xr.Dataset, *, turbine: Any,
+                     model: Any = None, wind_channel: str = "RtVAvgxh", t_min: float = 60.0,
+                     air_density: float | None = None) -> dict[str, Any]:
+    """BEM thrust and torque scale factors k_T, k_Q from a record with a known wind.
+
+    The reference wind (``wind_channel``: ``RtVAvgxh`` in a simulation, a lidar's
+    rotor-effective wind in the field) is required. The loads come from the record
+    when it has them, otherwise from the turbine's own sensors, so that a field record
+    with a lidar is enough:
+
+    * thrust: ``RtAeroFxh`` when present (:func:`calibrate_thrust_scale`); else the
+      tower model's static thrust, F = u_0 + u_sigma y_s / G with G the model's static
+      gain and y_s the scaled tower measurement, both it and the BEM thrust low-passed
+      at 0.05 Hz (below the tower mode) — needs a tower ``model`` whose output (a
+      deflection or a moment: the mean thrust is not observable from an acceleration)
+      is in the record;
+    * torque: ``RtAeroMxh`` when present; else the drivetrain balance
+      Q_a = J dOmega/dt + N Q_g / eta from ``RotSpeed`` and ``GenTq``, both it and the
+      BEM torque low-passed at 0.5 Hz.
+
+    Parameters
+    ----------
+    surface : AeroSurface
+    ds : xarray.Dataset
+        Calibration record: ``RotSpeed``, ``BldPitch1``, the wind reference, and the
+        loads or the sensors above.
+    turbine : Turbine or str or None
+        Drivetrain (inertia, gearbox ratio, efficiency) for the torque balance (only
+        needed without ``RtAeroMxh``).
+    model : TowerModel, StateSpaceModel or path, optional
+        Identified tower model, for the thrust when ``RtAeroFxh`` is missing.
+    wind_channel : str
+        Reference rotor-averaged wind (m/s).
+    t_min : float (s)
+        Start-up samples discarded.
+    air_density : float (kg/m^3), optional
+
+    Returns
+    -------
+    dict
+        ``thrust_scale``, ``torque_scale`` (-), ``thrust_scale_source``,
+        ``torque_scale_source`` (which channels gave them) and ``wind_reference``.
+
+    Raises
+    ------
+    InputDataError
+        Missing wind reference, or neither ``RtAeroFxh`` nor a usable tower model and
+        channel for the thrust, or neither ``RtAeroMxh`` nor ``GenTq`` for the torque.
+    """
+    from towerwind.io import channel_si, require_channels
+    from towerwind.turbine import Turbine, load_turbine
+
+    src = ds.attrs.get("source", "<dataset>")
+    require_channels(ds, [wind_channel, "RotSpeed", "BldPitch1"])
+    t = ds["time"].values
+    dt = float(np.median(np.diff(t)))
+    m = t >= t_min
+    U = channel_si(ds, wind_channel)
+    om = channel_si(ds, "RotSpeed")
+    b = np.degrees(channel_si(ds, "BldPitch1"))
+    ok = m & np.isfinite(U) & (om > 1e-3) & np.isfinite(b)
+    if ok.sum() < 10:
+        raise InputDataError(f"{src}: fewer than 10 operating samples to calibrate on")
+    out: dict[str, Any] = {"wind_reference": wind_channel}
+    if "RtAeroFxh" in ds:
+        out["thrust_scale"] = calibrate_thrust_scale(surface, ds, wind_channel=wind_channel,
+                                                     t_min=t_min, air_density=air_density)
+        out["thrust_scale_source"] = "RtAeroFxh"
+    else:
+        from towerwind.estimate.tower import TowerModel
+
+        tm = TowerModel.load(model) if model is not None else None
+        usable = (tm is not None and tm.n_outputs == 1 and tm.output_names[0] in ds
+                  and bool(np.all(tm.mean_observable())))
+        if not usable:
+            raise InputDataError(
+                f"{src}: no RtAeroFxh to calibrate the thrust scale on; give a tower model "
+                "whose output (a deflection TTDspFA or a moment TwrBsMyt, not an "
+                "acceleration) is in the record, so that the thrust comes from its static gain")
+        G = float(np.ravel(tm.static_gain())[0])
+        if not np.isfinite(G) or abs(G) < 1e-12:
+            raise InputDataError(f"{src}: the tower model's static gain is {G}: no thrust "
+                                 "from the tower")
+        y = channel_si(ds, tm.output_names[0])
+        if not np.all(np.isfinite(y)):
+            raise InputDataError(f"{src}: {tm.output_names[0]} has NaN samples: the "
+                                 "load-free calibration needs a gap-free record")
+        fc = CALIBRATION_LOWPASS_HZ["thrust"]
+        ys = (_lowpass(y, fc, dt) - tm.output_offset[0]) / tm.output_scale[0]
+        F = tm.input_offset + tm.input_scale * ys / G
+        Fb = np.full(t.size, np.nan)
+        Fb[ok] = surface.thrust(U[ok], om[ok], b[ok], air_density=air_density)
+        Fb = _lowpass(np.where(ok, Fb, np.nanmean(Fb)), fc, dt)
+        out["thrust_scale"] = float(np.dot(Fb[ok], F[ok]) / np.dot(Fb[ok], Fb[ok]))
+        out["thrust_scale_source"] = f"{tm.output_names[0]} through the tower model's static gain"
+    Qb = np.full(t.size, np.nan)
+    Qb[ok] = surface.torque(U[ok], om[ok], b[ok], air_density=air_density)
+    if "RtAeroMxh" in ds:
+        Q = channel_si(ds, "RtAeroMxh")
+        good = ok & np.isfinite(Q)
+        out["torque_scale"] = float(np.dot(Qb[good], Q[good]) / np.dot(Qb[good], Qb[good]))
+        out["torque_scale_source"] = "RtAeroMxh"
+    else:
+        if "GenTq" not in ds or turbine is None:
+            raise InputDataError(f"{src}: no RtAeroMxh to calibrate the torque scale on, and "
+                                 "no GenTq (or no turbine) for the drivetrain balance")
+        trb = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
+        dtr = trb.drivetrain
+        N = dtr.gearbox_ratio
+        J = dtr.rotor_inertia + N ** 2 * dtr.generator_inertia
+        fc = CALIBRATION_LOWPASS_HZ["torque"]
+        Q = _lowpass(J * np.gradient(om, dt) + N * channel_si(ds, "GenTq")
+                     / dtr.gearbox_efficiency, fc, dt)
+        Qb = _lowpass(np.where(ok, Qb, np.nanmean(Qb)), fc, dt)
+        out["torque_scale"] = float(np.dot(Qb[ok], Q[ok]) / np.dot(Qb[ok], Qb[ok]))
+        out["torque_scale_source"] = "drivetrain balance J dOmega/dt + N GenTq / eta"
+    for k in ("thrust_scale", "torque_scale"):
+        if not (np.isfinite(out[k]) and 0.3 < out[k] < 3.0):
+            raise InputDataError(f"{src}: calibrated {k} = {out[k]:.3g} is implausible (BEM "
+                                 "vs the record by more than a factor 3): check the wind "
+                                 "reference, its units and its time alignment")
+    return out

@@ -28,7 +28,8 @@ BEST_METHOD = "fused-dyn"
 
 
 class Calibration(dict):
-    """``{"thrust_scale": k_T, "torque_scale": k_Q[, "dynamic_correction": {...}]}``.
+    """``{"thrust_scale": k_T, "torque_scale": k_Q, "thrust_scale_source": ...,
+    "torque_scale_source": ..., "wind_reference": ...[, "dynamic_correction": {...}]}``.
 
     Fitted on a training record; ``dynamic_correction`` is the
     :meth:`~towerwind.estimate.correction.DynamicCorrection.to_dict` form (JSON-able).
@@ -45,8 +46,10 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     ----------
     surface : AeroSurface
     ds : xarray.Dataset
-        Training record with a known rotor-averaged wind (``wind_channel``), the
-        aerodynamic thrust and torque, and the operating channels.
+        Training record with a known rotor-averaged wind (``wind_channel``) and the
+        operating channels; the aerodynamic thrust and torque when available, else they
+        come from the tower model and the drivetrain balance
+        (:func:`~towerwind.estimate.inverse_aero.calibrate_scales`).
     wind_channel : str
         Reference wind (m/s): ``RtVAvgxh`` in simulation, a lidar rotor average otherwise.
     t_min : float (s)
@@ -67,17 +70,16 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     Calibration
     """
     if model is None:
-        fe = FusedEstimator(None, turbine, surface=surface)
-        fe.model = TowerModel(A=[[0.5]], B=[[1.0]], C=[[1.0]], D=[[0.0]], dt=1.0,
-                              output_names=("TTDspFA",))
-        fe.calibrate(ds, wind_channel=wind_channel, t_min=t_min)
-        return Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale)
+        from towerwind.estimate.inverse_aero import calibrate_scales
+
+        return Calibration(calibrate_scales(surface, ds, turbine=turbine,
+                                            wind_channel=wind_channel, t_min=t_min))
     fe = FusedEstimator(TowerModel.load(model), turbine, surface=surface,
                         **(fused_kwargs or {}))
     fe.calibrate(ds, wind_channel=wind_channel, t_min=t_min, dynamic=True, noise=noise,
                  seed=seed)
     return Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale,
-                       dynamic_correction=fe.correction.to_dict())
+                       **fe.calibration_sources_, dynamic_correction=fe.correction.to_dict())
 
 
 def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
