@@ -322,9 +322,11 @@ def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
                    wind_channel: str = "RtVAvgxh", model: Any = None) -> dict[str, Any]:
     """Calibration of the BEM surface (and the fused filter's dynamic correction) on a record.
 
-    Wraps :func:`towerwind.estimate.pipeline.calibrate`; needs ``RtAeroFxh``,
-    ``RtAeroMxh``, the wind channel, ``RotSpeed`` and ``BldPitch1`` (and the model's
-    tower channel with `model`).
+    Wraps :func:`towerwind.estimate.pipeline.calibrate`; needs the wind channel,
+    ``RotSpeed`` and ``BldPitch1`` (and the model's tower channel with `model`), and
+    ``RtAeroFxh`` / ``RtAeroMxh`` when present (otherwise the thrust comes from the
+    tower model's static gain and the torque from the drivetrain balance with
+    ``GenTq``: :func:`towerwind.estimate.inverse_aero.calibrate_scales`).
 
     Parameters
     ----------
