@@ -107,6 +107,13 @@ def _names(given: Sequence[str] | None, k: int, prefix: str) -> tuple[str, ...]:
     return names
 
 
+#: A Gram-route projection whose second singular value is below this fraction of the
+#: first has lost its signal to round-off and is redone by QR (see :func:`_identify`).
+#: On the OpenFAST records the ratio is 0.009-0.03; on noise-free simulator records the
+#: Gram route gives 3e-6 (QR: 1e-3).
+GRAM_LOST_RANK = 1e-4
+
+
 def _rcond(factorization: str) -> float:
     return _core.RCOND_GRAM if factorization == "gram" else _core.RCOND_QR
 
@@ -290,6 +297,19 @@ def _identify(method: str, u, y, dt, *, order, horizon, future_horizon, weightin
 
     fit = _Fit(z, m, method, p, f, weighting, factorization, label, feedthrough)
     sv = fit.singular_values
+    if factorization == "gram" and np.sum(sv > GRAM_LOST_RANK * sv[0]) < 2:
+        # The Gram route squares the data's condition number. With noise-free outputs (an
+        # unperturbed simulation) the past outputs are an almost exact function of the
+        # past inputs, the regularised normal equations drop those directions and the
+        # projection collapses to rank 1 (observed: 5 MW simulator records, FA mode
+        # found at 0.15 Hz, and a BLAS-thread-dependent order). The QR route keeps them.
+        warnings.warn("the Gram factorization lost the signal (one singular value above "
+                      f"{GRAM_LOST_RANK:g} of the largest: the outputs look noise-free, e.g. "
+                      "a simulation without sensor noise); identifying with "
+                      "factorization='qr'", IdentificationWarning, stacklevel=3)
+        factorization = "qr"
+        fit = _Fit(z, m, method, p, f, weighting, factorization, label, feedthrough)
+        sv = fit.singular_values
     n_cap = min(f * l_out - 1, p * q if method == "pbsid" else f * l_out - 1)
     sel = order_from_singular_values(sv, n_max=min(n_max, n_cap), even=even_orders)
     order_info: dict[str, Any] = {k: v for k, v in sel.items()}
