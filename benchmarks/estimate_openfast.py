@@ -32,7 +32,7 @@ import numpy as np
 from towerwind.estimate import AeroSurface, TableInverse
 from towerwind.estimate.pipeline import calibrate, estimate_record, score
 from towerwind.estimate.tower import identify_modal_tower
-from towerwind.estimate.tuning import tune_thrust_estimator
+from towerwind.estimate.tuning import DEFAULT_GRIDS, tune_thrust_estimator
 from towerwind.evaluate.metrics import wind_metrics
 from towerwind.io import channel_si, read_record
 from towerwind.sysid import identify_tower
@@ -52,12 +52,7 @@ CASES = {
 }
 TURBINE = {"NREL5MW": "nrel-5mw", "WP1.5MW": "windpact-1.5mw"}
 NOISE = {"TTDspFA": 1e-3}
-GRIDS = {
-    "rls": {"forgetting_factor": [0.95, 0.99, 0.995, 0.999],
-            "process_noise_scale": [1.0, 1e-2, 1e-4]},
-    "augmented": {"thrust_noise": [3e4, 1e5, 3e5, 1e6],
-                  "process_noise_scale": [1.0, 1e-1, 1e-2, 1e-3]},
-}
+GRIDS = DEFAULT_GRIDS  # the tuning helper's grids (towerwind.estimate.tuning)
 KEYS = ("wind_rmse_mps", "wind_bias_mps", "wind_correlation", "wind_lag_s", "coherence_low",
         "coherence_mid", "thrust_mean_abs_error_percent")
 ORDER = ("fused-dyn/cal", "fused/cal", "fused/uncal", "rotor-ekf/cal", "rotor-ekf/uncal",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -102,3 +103,27 @@ def test_calibration_on_a_lidar_record_without_load_channels(files: Path):
                             "--out", str(files / "x.nc")])
     assert r.exit_code != 0
     assert "RtVAvgxh" in str(r.exception) + r.output
+
+
+def test_calibration_record_tunes_the_thrust_estimators(files: Path):
+    # --method rls / augmented with a calibration record: their settings are picked on it
+    # (tune_thrust_estimator) and reported, and they beat the untuned defaults there
+    runner = CliRunner()
+    if not (files / "tower.json").is_file():
+        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
+                            "--out", str(files / "tower.json")])
+    args = ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
+            "--model", str(files / "tower.json"), "--method", "augmented", "--t-min", "30",
+            "--json"]
+    r = runner.invoke(app, args + ["--calibration-record", str(files / "ident.nc"),
+                                   "--out", str(files / "tuned.nc")])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output[r.output.index("{"):])
+    cal = out["calibration"]
+    assert set(cal["augmented_settings"]) == {"thrust_noise", "process_noise_scale"}
+    assert "rls_settings" not in cal  # only what was asked for is tuned
+    assert np.isfinite(cal["augmented_tuning_error_percent"])
+    tuned = out["methods"]["augmented"]["thrust_mean_abs_error_percent"]
+    r = runner.invoke(app, args + ["--out", str(files / "untuned.nc")])
+    untuned = json.loads(r.output[r.output.index("{"):])["methods"]["augmented"]
+    assert tuned <= untuned["thrust_mean_abs_error_percent"] + 0.5

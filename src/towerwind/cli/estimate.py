@@ -32,7 +32,8 @@ def register(app: typer.Typer) -> None:
             None, "--calibration-record",
             help="Record with a known rotor-effective wind (RtVAvgxh, or a lidar: "
                  "--wind-reference) to calibrate the BEM thrust/torque scale and (with "
-                 "--model) the dynamic correction of fused-dyn; default: uncalibrated"),
+                 "--model) the dynamic correction of fused-dyn; with RtAeroFxh it also "
+                 "tunes rls / augmented when asked for; default: uncalibrated"),
         wind_reference: str = typer.Option(
             "RtVAvgxh", "--wind-reference",
             help="Channel of the calibration record with the reference rotor-effective wind "
@@ -65,15 +66,19 @@ def register(app: typer.Typer) -> None:
                                      f"output(s) {list(tm.output_names)}")
         surf = AeroSurface.from_turbine(t)
         noise = {"TTDspFA": noise_deflection, "YawBrTAxp": noise_accel, "TwrBsMyt": noise_moment}
+        if not method:
+            method = ["fused-dyn" if calibration_record is not None and tm is not None
+                      else "fused"]
         cal = None
         if calibration_record is not None:
             cal_ds = read_record(calibration_record)
             if tm is not None:
                 cal_ds = record_at_dt(cal_ds, tm.dt)
+            # the thesis KF + RLS and the augmented KF are tuned on the same record
+            tune = tuple(m for m in method if m in ("rls", "augmented")) if tm is not None \
+                else ()
             cal = calibrate(surf, cal_ds, turbine=t, model=tm, wind_channel=wind_reference,
-                            noise=noise, seed=seed + 1)
-        if not method:
-            method = ["fused-dyn" if cal is not None and tm is not None else "fused"]
+                            noise=noise, seed=seed + 1, tune=tune)
         if "fused-dyn" in method and (cal is None or tm is None):
             raise ConfigurationError("--method fused-dyn needs --model and --calibration-record")
         methods = tuple(method)

@@ -15,7 +15,7 @@ from towerwind.estimate.fused import FusedEstimator
 from towerwind.estimate.inverse_aero import AeroSurface, TableInverse
 from towerwind.estimate.rotor import RotorEKF
 from towerwind.estimate.thrust import ThrustEstimator
-from towerwind.estimate.tower import TowerModel
+from towerwind.estimate.tower import TowerModel, default_measurement_noise
 from towerwind.estimate.tuning import add_sensor_noise
 from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
 from towerwind.exceptions import ConfigurationError, InputDataError
@@ -39,7 +39,7 @@ class Calibration(dict):
 def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVAvgxh",
               t_min: float = 60.0, turbine: Any = None, model: Any = None,
               noise: dict[str, float] | None = None, seed: int = 1,
-              fused_kwargs: dict | None = None) -> Calibration:
+              fused_kwargs: dict | None = None, tune: tuple[str, ...] = ()) -> Calibration:
     """Calibrate the BEM surface (and, with a tower model, the dynamic correction).
 
     Parameters
@@ -64,6 +64,13 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
         Seed of that noise (default 1, different from the evaluation default 0).
     fused_kwargs : dict, optional
         Tuning of the fused filter (must match the one used in :func:`estimate_record`).
+    tune : tuple of {"rls", "augmented"}
+        Also pick these estimators' settings on ``ds``
+        (:func:`~towerwind.estimate.tuning.tune_thrust_estimator`, its default grids,
+        same seeded sensor noise); stored as ``"<method>_settings"`` with
+        ``"<method>_tuning_error_percent"`` and used by :func:`estimate_record`. Needs
+        ``RtAeroFxh`` and a model whose mean thrust is observable; otherwise the method
+        is left at its defaults and ``"<method>_settings"`` is not set.
 
     Returns
     -------
@@ -74,12 +81,25 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
 
         return Calibration(calibrate_scales(surface, ds, turbine=turbine,
                                             wind_channel=wind_channel, t_min=t_min))
-    fe = FusedEstimator(TowerModel.load(model), turbine, surface=surface,
-                        **(fused_kwargs or {}))
+    tm = TowerModel.load(model)
+    fe = FusedEstimator(tm, turbine, surface=surface, **(fused_kwargs or {}))
     fe.calibrate(ds, wind_channel=wind_channel, t_min=t_min, dynamic=True, noise=noise,
                  seed=seed)
-    return Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale,
-                       **fe.calibration_sources_, dynamic_correction=fe.correction.to_dict())
+    cal = Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale,
+                      **fe.calibration_sources_, dynamic_correction=fe.correction.to_dict())
+    bad = [m for m in tune if m not in ("rls", "augmented")]
+    if bad:
+        raise ConfigurationError(f"tune: {bad} cannot be tuned; choose from rls, augmented")
+    if tune and "RtAeroFxh" in ds and bool(np.all(tm.mean_observable())):
+        from towerwind.estimate.tuning import tune_thrust_estimator
+
+        sig = [(noise or {}).get(ch, default_measurement_noise(ch)) for ch in tm.output_names]
+        for m in tune:
+            res = tune_thrust_estimator(tm, ds, method=m, seed=seed, t_min=t_min,
+                                        measurement_noise=sig)
+            cal[f"{m}_settings"] = res.best
+            cal[f"{m}_tuning_error_percent"] = res.best_error_percent
+    return cal
 
 
 def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
@@ -170,6 +190,11 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
     surf = surface or AeroSurface.from_turbine(t)
     cal = calibration or {}
+    # settings tuned on the calibration record, unless given explicitly
+    if rls_kwargs is None and "rls_settings" in cal:
+        rls_kwargs = dict(cal["rls_settings"])
+    if augmented_kwargs is None and "augmented_settings" in cal:
+        augmented_kwargs = dict(cal["augmented_settings"])
     kT = float(cal.get("thrust_scale", 1.0))
     kQ = float(cal.get("torque_scale", 1.0))
     inv = TableInverse(surf, thrust_scale=kT)

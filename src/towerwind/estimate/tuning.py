@@ -19,13 +19,16 @@ from towerwind.estimate.tower import TowerModel, default_measurement_noise
 from towerwind.evaluate.metrics import thrust_mean_abs_error_percent
 from towerwind.exceptions import ConfigurationError
 
-__all__ = ["TuningResult", "add_sensor_noise", "tune_thrust_estimator"]
+__all__ = ["DEFAULT_GRIDS", "TuningResult", "add_sensor_noise", "tune_thrust_estimator"]
 
-_GRIDS = {
-    "rls": {"forgetting_factor": [0.9, 0.95, 0.98, 0.99, 0.995],
-            "process_noise_scale": [0.1, 1.0, 10.0]},
-    "augmented": {"thrust_noise": [1e4, 3e4, 1e5, 3e5],
-                  "process_noise_scale": [0.1, 1.0, 10.0]},
+#: Default search grids. The tower models identified on the OpenFAST records want a
+#: process-noise scale well below 1 (5 MW s1403: rls 1e-4, augmented 1e-3), so the grids
+#: span 1 ... 1e-4.
+DEFAULT_GRIDS: dict[str, dict[str, list]] = {
+    "rls": {"forgetting_factor": [0.95, 0.99, 0.995, 0.999],
+            "process_noise_scale": [1.0, 1e-2, 1e-4]},
+    "augmented": {"thrust_noise": [3e4, 1e5, 3e5, 1e6],
+                  "process_noise_scale": [1.0, 1e-1, 1e-2, 1e-3]},
 }
 
 
@@ -85,8 +88,8 @@ def tune_thrust_estimator(model: Any, ds: xr.Dataset, *, method: str = "rls",
         Training record with the model's outputs and ``RtAeroFxh``.
     method : {"rls", "augmented"}
     grid : dict of list, optional
-        Keyword -> candidate values (default: gamma and Q scale for ``rls``,
-        thrust random-walk intensity and Q scale for ``augmented``).
+        Keyword -> candidate values (default :data:`DEFAULT_GRIDS`: gamma and Q scale
+        for ``rls``, thrust random-walk intensity and Q scale for ``augmented``).
     seed : int
         Seed of the added sensor noise.
     t_min : float (s)
@@ -102,10 +105,10 @@ def tune_thrust_estimator(model: Any, ds: xr.Dataset, *, method: str = "rls",
     """
     from towerwind.io import channel_si
 
-    if method not in _GRIDS:
+    if method not in DEFAULT_GRIDS:
         raise ConfigurationError(f"method must be 'rls' or 'augmented', got {method!r}")
     m = TowerModel.load(model)
-    g = grid or _GRIDS[method]
+    g = grid or DEFAULT_GRIDS[method]
     noise = None
     if measurement_noise is not None:
         sig = np.atleast_1d(measurement_noise)
