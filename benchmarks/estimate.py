@@ -63,6 +63,13 @@ def numpy_kf_loop(m: TowerModel, Y: np.ndarray) -> float:
     return (time.perf_counter() - t0) / Y.size
 
 
+def correction(rng) -> DynamicCorrection:
+    """A fitted dynamic correction of the default size (its values do not matter here)."""
+    X = np.column_stack([np.full(5000, 12.0), np.full(5000, 1.27), np.full(5000, 0.14)])
+    X += 0.01 * rng.standard_normal(X.shape)
+    return DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.01 * X[:, 1], 0.01)
+
+
 def per_step(fn, values, repeat=3) -> float:
     best = np.inf
     for _ in range(repeat):
@@ -94,10 +101,7 @@ def main() -> None:
         s = per_step(lambda v, f=fe: f.step(v, 12.0, 8.0, 4.3e4), Y[:50000])
         print(f"  fused     step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
         # the calibrated best method: the same filter + the dynamic correction
-        X = np.column_stack([np.full(5000, 12.0), np.full(5000, 1.27), np.full(5000, 0.14)])
-        X += 0.01 * rng.standard_normal(X.shape)
-        dc = DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.01 * X[:, 1], 0.01)
-        fd = FusedEstimator(m, "nrel-5mw", surface=surf, correction=dc).fit()
+        fd = FusedEstimator(m, "nrel-5mw", surface=surf, correction=correction(rng)).fit()
         s = per_step(lambda v, f=fd: f.step(v, 12.0, 8.0, 4.3e4), Y[:50000])
         print(f"  fused-dyn step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
     print("== whole-record run, 10^6 samples ==")
@@ -116,9 +120,7 @@ def main() -> None:
     ds["BldPitch1"] = ("time", np.full(T, 8.0), {"units": "deg"})
     ds["GenTq"] = ("time", np.full(T, 43.09), {"units": "kN-m"})
     # the identified 5 MW deflection models have n = 6-8 states, the WindPACT ones 4-6
-    X = np.column_stack([np.full(5000, 12.0), np.full(5000, 1.27), np.full(5000, 0.14)])
-    X += 0.01 * rng.standard_normal(X.shape)
-    dc = DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.01 * X[:, 1], 0.01)
+    dc = correction(rng)
     for modes in (3, 4, 5):
         mm = modal_model(modes)
         for name, corr in (("fused", None), ("fused-dyn", dc)):

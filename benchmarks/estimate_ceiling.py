@@ -31,6 +31,7 @@ import numpy as np
 import scipy.signal
 import xarray as xr
 
+from towerwind.estimate.tuning import add_sensor_noise
 from towerwind.io import channel_si, read_record
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -73,14 +74,9 @@ def multiple_coherence(u: np.ndarray, X: np.ndarray, dt: float) -> float:
 
 
 def signals(ds: xr.Dataset, names: tuple[str, ...], seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    cols = []
-    for ch in names:
-        x = channel_si(ds, ch).astype(float)
-        if ch in NOISE:
-            x = x + rng.normal(0.0, NOISE[ch], x.size)
-        cols.append(x)
-    return np.column_stack(cols)
+    """SI columns, sensor noise on the tower channels only (the protocol's)."""
+    return add_sensor_noise(ds, list(names), seed=seed,
+                            noise={ch: NOISE.get(ch, 0.0) for ch in names})
 
 
 def main() -> None:
@@ -118,7 +114,8 @@ def main() -> None:
             if est is None or name not in est:
                 cells.append("")
                 continue
-            cells.append(f"{multiple_coherence(channel_si(ds, 'RtVAvgxh')[k], est[name].values[k, None], dt):.3f}")  # noqa: E501
+            u = channel_si(ds, "RtVAvgxh")[k]
+            cells.append(f"{multiple_coherence(u, est[name].values[k, None], dt):.3f}")
         print(f"| estimate {name} (1) | " + " | ".join(cells) + " |")
 
 

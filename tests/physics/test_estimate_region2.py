@@ -71,10 +71,11 @@ def test_fused_stays_on_the_operating_branch_below_rated(setup):
     t, surf, ds, model = setup
     est = estimate_record(ds, turbine=t, model=model, methods=("fused",), surface=surf,
                           seed=0)
-    sc = score(est, ds, t_min=60.0)["fused"]
+    res = score(est, ds, t_min=60.0)
+    sc = res["fused"]
     assert abs(sc["wind_bias_mps"]) < 0.3, sc
     assert sc["wind_rmse_mps"] < 0.4, sc
-    assert sc["wind_rmse_mps"] < 0.6 * sc_hub(ds)
+    assert sc["wind_rmse_mps"] < 0.6 * res["hub_anemometer"]["wind_rmse_mps"]
     # the online step after a plain reset() (rated-wind start) finds the branch too
     fe = FusedEstimator(model, t, surface=surf).fit()
     fe.reset()
@@ -101,8 +102,3 @@ def test_wind_is_clamped_to_the_operating_branch(setup):
     assert lam >= STALL_MARGIN * surf.stall_tsr(0.0) * (1 - 1e-3)
     assert U < 40.0
 
-
-def sc_hub(ds) -> float:
-    keep = ds["time"].values >= 60.0
-    e = ds["Wind1VelX"].values[keep] - ds["RtVAvgxh"].values[keep]
-    return float(np.sqrt(np.mean(e ** 2)))

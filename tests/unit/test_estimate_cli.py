@@ -36,6 +36,13 @@ def files(tmp_path_factory):
     return d
 
 
+def _ensure_model(runner, files: Path) -> None:
+    # the tests share identify's output; a test run alone makes it itself
+    if not (files / "tower.json").is_file():
+        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
+                            "--out", str(files / "tower.json")])
+
+
 def test_identify_then_estimate(files: Path):
     runner = CliRunner()
     r = runner.invoke(app, ["identify", str(files / "ident.nc"), "--input", "RtAeroFxh",
@@ -61,9 +68,7 @@ def test_identify_then_estimate(files: Path):
 
 def test_model_of_another_turbine_is_refused(files: Path):
     runner = CliRunner()
-    if not (files / "tower.json").is_file():
-        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
-                            "--out", str(files / "tower.json")])
+    _ensure_model(runner, files)
     r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "nrel-5mw",
                             "--model", str(files / "tower.json"), "--method", "augmented",
                             "--out", str(files / "x.nc")])
@@ -76,9 +81,7 @@ def test_calibration_on_a_lidar_record_without_load_channels(files: Path):
     from towerwind.io import read_record
 
     runner = CliRunner()
-    if not (files / "tower.json").is_file():
-        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
-                            "--out", str(files / "tower.json")])
+    _ensure_model(runner, files)
     field = read_record(files / "ident.nc").drop_vars(["RtAeroFxh", "RtAeroMxh"])
     write_record(field.rename({"RtVAvgxh": "LidarREWS"}), files / "lidar.nc")
     r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
@@ -109,9 +112,7 @@ def test_calibration_record_tunes_the_thrust_estimators(files: Path):
     # --method rls / augmented with a calibration record: their settings are picked on it
     # (tune_thrust_estimator) and reported, and they beat the untuned defaults there
     runner = CliRunner()
-    if not (files / "tower.json").is_file():
-        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
-                            "--out", str(files / "tower.json")])
+    _ensure_model(runner, files)
     args = ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
             "--model", str(files / "tower.json"), "--method", "augmented", "--t-min", "30",
             "--json"]

@@ -204,13 +204,13 @@ def test_run_equals_repeated_steps():
         np.testing.assert_allclose(run, steps, rtol=1e-12)
 
 
-def test_inv_small_matches_numpy():
+def test_small_inverse_matches_numpy():
     rng = np.random.default_rng(7)
     for p in (1, 2, 3, 5):
         X = rng.normal(size=(p, p))
         S = X @ X.T + p * np.eye(p)
         out = np.empty((p, p))
-        kn._inv_small(S, out)
+        kn._inv_ws(S, out, np.empty_like(S), p)
         np.testing.assert_allclose(out, np.linalg.inv(S), rtol=1e-10)
 
 

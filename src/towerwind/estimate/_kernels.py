@@ -62,12 +62,6 @@ def _inv_ws(S, out, a, m):
                         out[r, j] -= f * out[c, j]
 
 
-@njit(cache=True)
-def _inv_small(S, out):
-    """Invert the p x p matrix S into ``out`` (allocating form of :func:`_inv_ws`)."""
-    _inv_ws(S, out, np.empty_like(S), S.shape[0])
-
-
 # ---------------------------------------------------------------------------
 # Thesis KF + RLS input estimator (eqs 4.45-4.56)
 # ---------------------------------------------------------------------------
@@ -99,31 +93,39 @@ def _all_finite(y):
 @njit(cache=True)
 def rls_sizes(n, p):
     nconst = 3 + n * n + n + p * n + p + n * n + p * p
-    nwork = 2 + n + n * n + n + 1 + p * p + n * p + 1 + 2 * n * n + 2 * n * p
+    # [..., scratch T1, T2 (n*n each), PCt, xp (n*p each), AG (n), z, Lam (p),
+    #  Si, Wa, M, Mi (p*p each)]
+    nwork = (2 + n + n * n + n + 1 + p * p + n * p + 1 + 2 * n * n + 2 * n * p
+             + n + 2 * p + 4 * p * p)
     return nconst, nwork
 
 
 @njit(cache=True)
-def _riccati(n, p, A, C, Q, R, P, S, K, T1, T2, PCt, Si):
-    """One predict + update of the covariance; returns the relative change of P."""
-    # T1 = A P ; T2 = T1 A^T + Q  (predicted covariance)
+def _cov_predict(n, A, Q, Pin, T, Pout):
+    """Pout = A Pin A^T + Q (T: n x n scratch; Pout may be Pin)."""
     for i in range(n):
         for j in range(n):
             acc = 0.0
             for k in range(n):
-                acc += A[i, k] * P[k, j]
-            T1[i, j] = acc
+                acc += A[i, k] * Pin[k, j]
+            T[i, j] = acc
     for i in range(n):
         for j in range(n):
             acc = Q[i, j]
             for k in range(n):
-                acc += T1[i, k] * A[j, k]
-            T2[i, j] = acc
+                acc += T[i, k] * A[j, k]
+            Pout[i, j] = acc
+
+
+@njit(cache=True)
+def _gain(n, p, C, R, Pp, PCt, S, Si, Wa, K, Pout):
+    """Kalman gain K of the predicted covariance Pp, S = C Pp C^T + R and
+    Pout = (I - K C) Pp (= Pp - K (Pp C^T)^T for the optimal gain); no allocation."""
     for i in range(n):
         for j in range(p):
             acc = 0.0
             for k in range(n):
-                acc += T2[i, k] * C[j, k]
+                acc += Pp[i, k] * C[j, k]
             PCt[i, j] = acc
     for i in range(p):
         for j in range(p):
@@ -131,30 +133,42 @@ def _riccati(n, p, A, C, Q, R, P, S, K, T1, T2, PCt, Si):
             for k in range(n):
                 acc += C[i, k] * PCt[k, j]
             S[i, j] = acc
-    _inv_small(S, Si)
+    _inv_ws(S, Si, Wa, p)
     for i in range(n):
         for j in range(p):
             acc = 0.0
             for k in range(p):
                 acc += PCt[i, k] * Si[k, j]
             K[i, j] = acc
-    # P = (I - K C) Ppred, symmetrised
+    for i in range(n):
+        for j in range(n):
+            acc = Pp[i, j]
+            for k in range(p):
+                acc -= K[i, k] * PCt[j, k]
+            Pout[i, j] = acc
+
+
+@njit(cache=True)
+def _symmetrise(n, Pn, P):
+    """P = (Pn + Pn^T) / 2; returns the relative change of P (Frobenius), -1 if P = 0."""
     num = 0.0
     den = 0.0
     for i in range(n):
         for j in range(n):
-            acc = T2[i, j]
-            for k in range(p):
-                acc -= K[i, k] * PCt[j, k]
-            T1[i, j] = acc
-    for i in range(n):
-        for j in range(n):
-            v = 0.5 * (T1[i, j] + T1[j, i])
+            v = 0.5 * (Pn[i, j] + Pn[j, i])
             d = v - P[i, j]
             num += d * d
             den += v * v
             P[i, j] = v
-    return math.sqrt(num / den) if den > 0 else 0.0
+    return math.sqrt(num / den) if den > 0 else -1.0
+
+
+@njit(cache=True)
+def _riccati(n, p, A, C, Q, R, P, S, K, T1, T2, PCt, Si, Wa):
+    """One predict + update of the covariance; returns the relative change of P."""
+    _cov_predict(n, A, Q, P, T1, T2)  # predicted covariance in T2
+    _gain(n, p, C, R, T2, PCt, S, Si, Wa, K, T1)
+    return _symmetrise(n, T1, P)
 
 
 @njit(cache=True)
@@ -197,7 +211,21 @@ def rls_step(const, work, y):
     w += n * n
     PCt = work[w:w + n * p].reshape((n, p))
     w += n * p
-    xp = work[w:w + n]  # reuse scratch (n * p >= n)
+    xp = work[w:w + n]  # (n * p >= n)
+    w += n * p
+    AG = work[w:w + n]  # A G_{k-1} + B = (A M_{k-1} + I) B
+    w += n
+    z = work[w:w + p]
+    w += p
+    Lam = work[w:w + p]
+    w += p
+    Si = work[w:w + p * p].reshape((p, p))
+    w += p * p
+    Wa = work[w:w + p * p].reshape((p, p))
+    w += p * p
+    M = work[w:w + p * p].reshape((p, p))
+    w += p * p
+    Mi = work[w:w + p * p].reshape((p, p))
     valid = _all_finite(y)
     # (4.45) prediction without the input
     for i in range(n):
@@ -205,8 +233,6 @@ def rls_step(const, work, y):
         for k in range(n):
             acc += A[i, k] * x[k]
         xp[i] = acc
-    # A G_{k-1} + B = (A M_{k-1} + I) B, kept in T2[0] ... use a local array
-    AG = np.empty(n)
     for i in range(n):
         acc = B[i]
         for k in range(n):
@@ -217,28 +243,15 @@ def rls_step(const, work, y):
         for i in range(n):
             x[i] = xp[i]
             G[i] = AG[i]
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for k in range(n):
-                    acc += A[i, k] * P[k, j]
-                T1[i, j] = acc
-        for i in range(n):
-            for j in range(n):
-                acc = Q[i, j]
-                for k in range(n):
-                    acc += T1[i, k] * A[j, k]
-                P[i, j] = acc
+        _cov_predict(n, A, Q, P, T1, P)
         work[idrop] += 1.0
         work[ifro] = 0.0
         return work[0]
     if work[ifro] == 0.0:
-        Si = np.empty((p, p))
-        rel = _riccati(n, p, A, C, Q, R, P, S, K, T1, T2, PCt, Si)  # (4.46)-(4.49)
+        rel = _riccati(n, p, A, C, Q, R, P, S, K, T1, T2, PCt, Si, Wa)  # (4.46)-(4.49)
         if rel < _FREEZE_TOL:
             work[ifro] = 1.0
     # (4.50) innovation without the input; (4.51)
-    z = np.empty(p)
     for i in range(p):
         acc = y[i]
         for k in range(n):
@@ -250,7 +263,6 @@ def rls_step(const, work, y):
             acc += K[i, j] * z[j]
         x[i] = acc
     # (4.52) Lambda_k (+ D) and (4.53) applied to B: G_k = (I - K C) AG - K D
-    Lam = np.empty(p)
     for i in range(p):
         acc = D[i]
         for k in range(n):
@@ -269,12 +281,10 @@ def rls_step(const, work, y):
         F = F + Kr * (z[0] - Lam[0] * F)
         Pr = (1.0 - Kr * Lam[0]) * Pr
     else:
-        M = np.empty((p, p))
         for i in range(p):
             for j in range(p):
                 M[i, j] = Lam[i] * Pr * Lam[j] + S[i, j]
-        Mi = np.empty((p, p))
-        _inv_small(M, Mi)
+        _inv_ws(M, Mi, Wa, p)
         KL = 0.0
         dF = 0.0
         for j in range(p):
@@ -312,7 +322,7 @@ def rls_run(const, work, Y, F_out, flag_out):
 @njit(cache=True)
 def akf_sizes(N, p):
     return (3 + N * N + p * N + N * N + p * p,
-            N + N * N + 1 + p * p + N * p + 1 + 2 * N * N + 2 * N * p)
+            N + N * N + 1 + p * p + N * p + 1 + 2 * N * N + 2 * N * p + N + p + 2 * p * p)
 
 
 @njit(cache=True)
@@ -345,38 +355,18 @@ def akf_step(const, work, y):
     T2 = work[w:w + N * N].reshape((N, N))
     w += N * N
     PCt = work[w:w + N * p].reshape((N, p))
+    w += 2 * N * p
+    xu = work[w:w + N]
+    w += N
+    z = work[w:w + p]
+    w += p
+    Si = work[w:w + p * p].reshape((p, p))
+    w += p * p
+    Wa = work[w:w + p * p].reshape((p, p))
     valid = _all_finite(y)
-    xu = np.empty(N)
     if valid:
         if work[ifro] == 0.0:
-            for i in range(N):
-                for j in range(p):
-                    acc = 0.0
-                    for k in range(N):
-                        acc += P[i, k] * C[j, k]
-                    PCt[i, j] = acc
-            for i in range(p):
-                for j in range(p):
-                    acc = R[i, j]
-                    for k in range(N):
-                        acc += C[i, k] * PCt[k, j]
-                    S[i, j] = acc
-            Si = np.empty((p, p))
-            _inv_small(S, Si)
-            for i in range(N):
-                for j in range(p):
-                    acc = 0.0
-                    for k in range(p):
-                        acc += PCt[i, k] * Si[k, j]
-                    K[i, j] = acc
-            # P_{k|k} = P - K C P (optimal gain), into T1
-            for i in range(N):
-                for j in range(N):
-                    acc = P[i, j]
-                    for k in range(p):
-                        acc -= K[i, k] * PCt[j, k]
-                    T1[i, j] = acc
-        z = np.empty(p)
+            _gain(N, p, C, R, P, PCt, S, Si, Wa, K, T1)  # P_{k|k} into T1
         for i in range(p):
             acc = y[i]
             for k in range(N):
@@ -402,28 +392,9 @@ def akf_step(const, work, y):
         x[i] = acc
     if work[ifro] == 0.0:
         # P_{k+1|k} = A P_{k|k} A^T + Q, symmetrised; freeze once converged
-        for i in range(N):
-            for j in range(N):
-                acc = 0.0
-                for k in range(N):
-                    acc += A[i, k] * T1[k, j]
-                T2[i, j] = acc
-        num = 0.0
-        den = 0.0
-        for i in range(N):
-            for j in range(N):
-                acc = Q[i, j]
-                for k in range(N):
-                    acc += T2[i, k] * A[j, k]
-                T1[i, j] = acc
-        for i in range(N):
-            for j in range(N):
-                v = 0.5 * (T1[i, j] + T1[j, i])
-                d = v - P[i, j]
-                num += d * d
-                den += v * v
-                P[i, j] = v
-        if valid and den > 0 and math.sqrt(num / den) < _FREEZE_TOL:
+        _cov_predict(N, A, Q, T1, T2, T1)
+        rel = _symmetrise(N, T1, P)
+        if valid and 0.0 <= rel < _FREEZE_TOL:
             work[ifro] = 1.0
     return F
 

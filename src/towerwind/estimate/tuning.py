@@ -69,7 +69,7 @@ def add_sensor_noise(ds: xr.Dataset, channels: list[str], *, seed: int = 0,
     rng = np.random.default_rng(seed)
     cols = []
     for ch in channels:
-        s = (noise or {}).get(ch, default_measurement_noise(ch))
+        s = noise[ch] if noise and ch in noise else default_measurement_noise(ch)
         v = channel_si(ds, ch)
         cols.append(v + rng.normal(0.0, s, v.size))
     return np.column_stack(cols)
