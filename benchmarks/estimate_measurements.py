@@ -34,7 +34,7 @@ from estimate_openfast import DATA, GRIDS, KEYS, ROOT
 TRAIN = "NREL5MW_U14_PRBS_s1403"
 TESTS = ("NREL5MW_U14_TIB_s1401", "NREL5MW_U14_TIB_s1402")
 NOISE = {"TTDspFA": 1e-3, "YawBrTAxp": 0.08, "TwrBsMyt": 1e5}
-METHODS = ("fused-dyn", "fused", "augmented", "rls")
+METHODS = ("fused-dyn", "fused-ekf", "augmented", "rls")
 
 
 def main() -> None:

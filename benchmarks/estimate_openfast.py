@@ -55,7 +55,7 @@ NOISE = {"TTDspFA": 1e-3}
 GRIDS = DEFAULT_GRIDS  # the tuning helper's grids (towerwind.estimate.tuning)
 KEYS = ("wind_rmse_mps", "wind_bias_mps", "wind_correlation", "wind_lag_s", "coherence_low",
         "coherence_mid", "thrust_mean_abs_error_percent")
-ORDER = ("fused-dyn/cal", "fused/cal", "fused/uncal", "rotor-ekf/cal", "rotor-ekf/uncal",
+ORDER = ("fused-dyn/cal", "fused-ekf/cal", "fused-ekf/uncal", "rotor-ekf/cal", "rotor-ekf/uncal",
          "augmented/cal", "augmented/uncal", "rls/cal", "rls/uncal", "rls-modal/cal",
          "rls-modal/uncal", "hub_anemometer",
          "true_thrust/uncal", "true_thrust/cal", "welib-tnkf", "rosco-ekf")
@@ -196,8 +196,8 @@ def main() -> None:
         model, cal, tuned, modal = trained[train]
         ds = rec(case)
         res = {}
-        for tag, c, meths in (("uncal", None, ("rls", "augmented", "rotor-ekf", "fused")),
-                              ("cal", cal, ("rls", "augmented", "rotor-ekf", "fused",
+        for tag, c, meths in (("uncal", None, ("rls", "augmented", "rotor-ekf", "fused-ekf")),
+                              ("cal", cal, ("rls", "augmented", "rotor-ekf", "fused-ekf",
                                             "fused-dyn"))):
             est = estimate_record(ds, turbine=t, model=model, methods=meths, surface=surf,
                                   calibration=c, noise=NOISE, seed=0,

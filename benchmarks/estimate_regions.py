@@ -34,7 +34,7 @@ from towerwind.wind import generate_field
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from estimate_openfast import DATA
 
-METHODS = ("fused", "fused-dyn", "rotor-ekf")
+METHODS = ("fused-ekf", "fused-dyn", "rotor-ekf")
 
 
 def sim_record(turbine, U: float, seed: int, prbs: bool = False):

@@ -339,7 +339,8 @@ def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
         Reference rotor-averaged wind (m/s).
     model : StateSpaceModel, TowerModel or path, optional
         With a tower model the fused filter is run over the record (resampled to the
-        model's sample time) and its dynamic correction is fitted (method ``fused-dyn``).
+        model's sample time) and its dynamic correction is fitted (used by the methods
+        ``fused`` and ``fused-dyn``).
 
     Returns
     -------
@@ -578,7 +579,7 @@ def record_at_dt(record: xr.Dataset, dt: float) -> xr.Dataset:
 
 
 def run_estimators(record: xr.Dataset, turbine: Any, model: Any, *,
-                   methods: Sequence[str] = ("rls", "augmented", "rotor-ekf", "fused",
+                   methods: Sequence[str] = ("rls", "augmented", "rotor-ekf", "fused-ekf",
                                              "fused-dyn"),
                    inverse: Any = None, calibration: Mapping[str, float] | None = None,
                    noise: Mapping[str, float] | None = None, seed: int = 0,
@@ -595,8 +596,10 @@ def run_estimators(record: xr.Dataset, turbine: Any, model: Any, *,
         Identified tower model (input ``RtAeroFxh``).
     methods : sequence of str
         Any of ``rls`` (thesis KF + RLS), ``augmented`` (augmented KF), ``rotor-ekf``
-        (ROSCO-style rotor EKF baseline), ``fused`` (rotor + tower EKF), ``fused-dyn``
-        (the fused EKF with its dynamic correction; needs it in `calibration`). Methods
+        (ROSCO-style rotor EKF baseline), ``fused-ekf`` (rotor + tower EKF),
+        ``fused-dyn`` (the fused EKF with its dynamic correction; needs it in
+        `calibration`), ``fused`` (``fused-dyn`` when `calibration` has the correction,
+        else ``fused-ekf``). Methods
         this towerwind's estimate module does not offer are left out.
     inverse : towerwind.estimate.InverseAero, optional
         A second inverse (the thesis's neural network) applied to the ``rls`` thrust:

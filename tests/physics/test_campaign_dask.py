@@ -133,13 +133,13 @@ def test_scheduler_address_matches_serial_and_localcluster(campaign, serial, clu
     local = run_campaign(campaign[0], _out(campaign, "local"), workers=2, progress=False)
     assert local.complete and local.done == 8
     ref = _table(serial)
-    # 8 cases x (2 methods + the fused filter's calibrated variant + hub baseline)
+    # 8 cases x (2 methods + the fused filter without its correction + hub baseline)
     assert len(ref) == 8 * 4
-    assert set(ref["method"]) == {"rls", "fused", "fused-dyn", "hub"}
+    assert set(ref["method"]) == {"rls", "fused", "fused-ekf", "hub"}
     pd.testing.assert_frame_equal(_table(remote), ref)
     pd.testing.assert_frame_equal(_table(local), ref)
     # the metrics are physical numbers, not placeholders
-    fused = ref[ref["method"] == "fused-dyn"]
+    fused = ref[ref["method"] == "fused"]
     assert np.all(fused["wind_rmse_mps"] < ref[ref["method"] == "hub"]["wind_rmse_mps"].values)
 
 

@@ -106,13 +106,13 @@ def test_every_method_has_finite_metrics(quick_demo):
     s = _summary(quick_demo[0])
     for name, test in s["tests"].items():
         est = test["estimates"]
-        for key in ("RtAeroFxh_rls_est", "RtAeroFxh_augmented_est", "RtAeroFxh_fused_est",
+        for key in ("RtAeroFxh_rls_est", "RtAeroFxh_augmented_est", "RtAeroFxh_fused-ekf_est",
                     "RtAeroFxh_fused-dyn_est"):
             e = est[key]["thrust_mean_abs_error_percent"]
             # a thrust estimate that tracks the truth at all is within tens of percent
             assert _finite(e) and 0 < e < 50, (name, key, e)
         for key in ("RtVAvgxh_rls_est", "RtVAvgxh_rls-nn_est", "RtVAvgxh_augmented_est",
-                    "RtVAvgxh_rotor-ekf_est", "RtVAvgxh_fused_est", "RtVAvgxh_fused-dyn_est",
+                    "RtVAvgxh_rotor-ekf_est", "RtVAvgxh_fused-ekf_est", "RtVAvgxh_fused-dyn_est",
                     "Wind1VelX_vs_RtVAvgxh"):
             for m in ("wind_rmse_mps", "wind_bias_mps", "wind_correlation"):
                 assert _finite(est[key][m]), (name, key, m, est[key])

@@ -7,10 +7,10 @@ OpenFAST's RtVAvgxh (wind) and RtAeroFxh (thrust), t >= 60 s, with 1 mm RMS sens
 noise on TTDspFA (seed 0; seed 1 on the calibration record).
 
 Asserted: the targets the best method meets there (docs/estimate.md): RMSE <= 0.40 m/s,
-correlation >= 0.965, thrust error <= 5 % of the mean thrust, and better RMSE and lag
-than the issue's welib tower-nacelle KF (U14: 0.452 m/s, +0.37 s). Not asserted
-because not met: coherence 0.1-0.5 Hz >= 0.55, and lag <= 0.3 s (0.286 s on s1401 but
-0.3002 s on s1402: at the edge, no margin).
+correlation >= 0.965, lag <= 0.3 s, thrust error <= 5 % of the mean thrust, and better
+RMSE and lag than the issue's welib tower-nacelle KF (U14: 0.452 m/s, +0.37 s). Not
+asserted because not met: coherence 0.1-0.5 Hz >= 0.55 (0.476 / 0.425; the signals
+carry about 0.47-0.52 in that band, docs/estimate.md "Findings").
 """
 
 from __future__ import annotations
@@ -82,6 +82,7 @@ def test_best_method_meets_the_issue_targets_on_held_out_seeds(setup, case):
     thrust = thrust_mean_abs_error_percent(out["RtAeroFxh_fused_est"].values[keep], F_true)
     assert m["wind_rmse_mps"] <= 0.40, m
     assert m["wind_correlation"] >= 0.965, m
+    assert m["wind_lag_s"] <= 0.30, m
     assert abs(m["wind_bias_mps"]) < 0.1, m
     assert thrust <= 5.0, thrust
     # beats the issue's welib tower-nacelle KF on RMSE and lag

@@ -98,7 +98,8 @@ def test_calibration_on_a_lidar_record_without_load_channels(files: Path):
     # the simulator's loads are the BEM's own: the scales come out close to 1
     assert cal["thrust_scale"] == pytest.approx(1.0, abs=0.05)
     assert cal["torque_scale"] == pytest.approx(1.0, abs=0.05)
-    best = out["methods"]["fused-dyn"]
+    assert out["calibration_source"].startswith("calibration record")
+    best = out["methods"]["fused"]  # the default method, with the dynamic correction
     assert best["wind_rmse_mps"] < 0.6 * out["baselines"]["hub_anemometer"]["wind_rmse_mps"]
     r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
                             "--model", str(files / "tower.json"),
@@ -128,3 +129,92 @@ def test_calibration_record_tunes_the_thrust_estimators(files: Path):
     r = runner.invoke(app, args + ["--out", str(files / "untuned.nc")])
     untuned = json.loads(r.output[r.output.index("{"):])["methods"]["augmented"]
     assert tuned <= untuned["thrust_mean_abs_error_percent"] + 0.5
+
+
+def _json(r):
+    return json.loads(r.output[r.output.index("{"):])
+
+
+def test_identify_stores_the_calibration_and_estimate_uses_it(files: Path):
+    # the simulator's records name their turbine: identify calibrates the fused estimator
+    # on the identification record and the model file carries it
+    runner = CliRunner()
+    r = runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
+                            "--out", str(files / "tower_cal.json"), "--json"])
+    assert r.exit_code == 0, r.output
+    summary = _json(r)
+    stored = json.loads((files / "tower_cal.json").read_text())["meta"]["calibration"]
+    assert stored["turbine"] == "windpact-1.5mw"
+    assert stored["thrust_scale"] == pytest.approx(summary["calibration"]["thrust_scale"])
+    assert stored["dynamic_correction"]["dt"] == pytest.approx(0.02, rel=1e-6)
+    args = ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
+            "--model", str(files / "tower_cal.json"), "--t-min", "30", "--json"]
+    r = runner.invoke(app, args + ["--out", str(files / "est_cal.nc")])
+    assert r.exit_code == 0, r.output
+    out = _json(r)
+    assert out["calibration_source"].startswith("stored in the model file")
+    fused = out["methods"]["fused"]
+    plain = out["without_calibration"]["fused"]
+    assert KEYS <= set(fused) and {"wind_rmse_mps", "wind_lag_s"} <= set(plain)
+    # the calibrated estimator (dynamic correction) is faster and closer than the plain one
+    assert fused["wind_lag_s"] < plain["wind_lag_s"] - 0.05
+    assert fused["wind_rmse_mps"] < plain["wind_rmse_mps"]
+    from towerwind.io import read_record
+
+    saved = read_record(files / "est_cal.nc")
+    assert saved.attrs["dynamic_correction_fused"] == 1
+    assert saved.attrs["calibration_source"] == out["calibration_source"]
+    assert "RtVAvgxh_fused-ekf-uncalibrated_est" in saved
+    r = runner.invoke(app, args + ["--no-calibration", "--out", str(files / "est_nocal.nc")])
+    assert r.exit_code == 0, r.output
+    out = _json(r)
+    assert out["calibration_source"] == "none" and out["without_calibration"] is None
+    assert out["methods"]["fused"]["wind_rmse_mps"] == pytest.approx(plain["wind_rmse_mps"])
+
+
+def test_estimate_calibrates_on_the_models_identification_record(files: Path):
+    # a model written without a calibration: estimate makes one on the record the model
+    # was identified on (named in the model file), and none once that record is gone
+    import shutil
+
+    runner = CliRunner()
+    shutil.copy(files / "ident.nc", files / "ident_copy.nc")
+    r = runner.invoke(app, ["identify", str(files / "ident_copy.nc"), "--t-min", "30",
+                            "--no-calibrate", "--out", str(files / "tower_nocal.json")])
+    assert r.exit_code == 0, r.output
+    assert "calibration" not in json.loads((files / "tower_nocal.json").read_text())["meta"]
+    args = ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
+            "--model", str(files / "tower_nocal.json"), "--t-min", "30", "--json"]
+    r = runner.invoke(app, args + ["--out", str(files / "e1.nc")])
+    assert r.exit_code == 0, r.output
+    out = _json(r)
+    assert out["calibration_source"].startswith("made on the model's identification record")
+    assert "ident_copy.nc" in out["calibration_source"]
+    assert "dynamic_correction" in out["calibration"]
+    (files / "ident_copy.nc").unlink()
+    r = runner.invoke(app, args + ["--out", str(files / "e2.nc")])
+    assert r.exit_code == 0, r.output
+    assert _json(r)["calibration_source"] == "none"
+
+
+def test_online_estimator_from_a_calibrated_model_file(files: Path):
+    # the model file is the whole tuned estimator: from_model takes its calibration
+    from towerwind.estimate import FusedEstimator
+
+    runner = CliRunner()
+    if not (files / "tower_cal.json").is_file():
+        runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
+                            "--out", str(files / "tower_cal.json")])
+    stored = json.loads((files / "tower_cal.json").read_text())["meta"]["calibration"]
+    fe = FusedEstimator.from_model(files / "tower_cal.json", "windpact-1.5mw")
+    assert fe.thrust_scale == pytest.approx(stored["thrust_scale"])
+    assert fe.torque_scale == pytest.approx(stored["torque_scale"])
+    assert fe.correction_ is not None
+    plain = FusedEstimator.from_model(files / "tower_cal.json", "windpact-1.5mw",
+                                      calibrated=False)
+    assert plain.thrust_scale == 1.0 and plain.correction_ is None
+    explicit = FusedEstimator.from_model(files / "tower_cal.json", "windpact-1.5mw",
+                                         thrust_scale=0.9)
+    assert explicit.thrust_scale == 0.9
+    with pytest.raises(Exception, match="windpact-1.5mw"):
+        FusedEstimator.from_model(files / "tower_cal.json", "nrel-5mw")

@@ -149,8 +149,9 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
                                      shear_exponent=cfg["shear_exponent"])
         t_min = float(cfg["spinup"])
     methods = [m for m in cfg["methods"] if m != "hub"]
-    if "fused" in methods and "dynamic_correction" in calibration:
-        methods.append("fused-dyn")
+    if "fused" in methods and "dynamic_correction" in calibration and "fused-ekf" not in methods:
+        # "fused" applies the dynamic correction; the filter without it is the ablation
+        methods.append("fused-ekf")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         est = pipeline.run_estimators(rec, turbine, model_path, methods=methods,

@@ -26,7 +26,7 @@ from towerwind.exceptions import ConfigurationError
 
 __all__ = ["CampaignConfig", "CaseSpec", "IdentificationConfig", "load_campaign"]
 
-KNOWN_METHODS = ("rls", "augmented", "fused", "rotor-ekf", "hub")
+KNOWN_METHODS = ("rls", "augmented", "fused", "fused-ekf", "rotor-ekf", "hub")
 
 
 class _Strict(BaseModel):
@@ -69,7 +69,9 @@ class CampaignConfig(_Strict):
     seeds : list of int
         Turbulence seeds (IEC DLC 1.2 uses 6 per wind-speed bin).
     methods : list of str
-        Estimator methods: ``rls`` (thesis KF+RLS), ``augmented``, ``fused``,
+        Estimator methods: ``rls`` (thesis KF+RLS), ``augmented``, ``fused`` (the
+        fused EKF with the dynamic correction of the campaign's calibration; the filter
+        without it, ``fused-ekf``, is then added as the ablation), ``fused-ekf``,
         ``rotor-ekf``; the hub anemometer is always reported as a baseline.
     measurement : str
         Tower channel the estimator uses (``TTDspFA``, ``YawBrTAxp``, ``TwrBsMyt``).

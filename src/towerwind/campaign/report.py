@@ -86,7 +86,7 @@ def _thesis_rows(table: pd.DataFrame) -> list[dict]:
                                                                   ti)]
         row = {"test": name, "wind_speed": u, "turbulence_intensity": ti,
                "thesis_thrust_error_percent": thesis_err}
-        for method in ("rls", "fused-dyn", "fused", "augmented"):
+        for method in ("rls", "fused", "fused-dyn", "fused-ekf", "augmented"):
             dm = d[d["method"] == method]["thrust_mean_abs_error_percent"].dropna()
             row[f"{method}_thrust_error_percent"] = float(dm.mean()) if len(dm) else None
         row["cases"] = int(d["seed"].nunique()) if len(d) else 0

@@ -17,9 +17,11 @@ def register(app: typer.Typer) -> None:
                                         help="TTDspFA | YawBrTAxp | TwrBsMyt (must be the "
                                              "model's output; default: the model's)"),
         method: list[str] = typer.Option(None, "--method",
-                                         help="rls | augmented | rotor-ekf | fused | fused-dyn "
-                                              "(repeatable; default: fused-dyn, the best, "
-                                              "with --calibration-record, else fused)"),
+                                         help="rls | augmented | rotor-ekf | fused | "
+                                              "fused-dyn | fused-ekf (repeatable; default: "
+                                              "fused, the best: the rotor + tower EKF with "
+                                              "the calibration's dynamic correction when "
+                                              "there is one; fused-ekf without it)"),
         t_min: float = typer.Option(60.0, "--t-min", help="Start of the scored window (s)"),
         noise_deflection: float = typer.Option(0.001, "--noise-deflection",
                                                help="TTDspFA sensor noise added (m RMS)"),
@@ -32,8 +34,12 @@ def register(app: typer.Typer) -> None:
             None, "--calibration-record",
             help="Record with a known rotor-effective wind (RtVAvgxh, or a lidar: "
                  "--wind-reference) to calibrate the BEM thrust/torque scale and (with "
-                 "--model) the dynamic correction of fused-dyn; with RtAeroFxh it also "
-                 "tunes rls / augmented when asked for; default: uncalibrated"),
+                 "--model) the dynamic correction of fused; with RtAeroFxh it also "
+                 "tunes rls / augmented when asked for; default: the calibration stored "
+                 "in the model file, else one made on the model's identification record "
+                 "when it has the wind reference, else none"),
+        no_calibration: bool = typer.Option(False, "--no-calibration",
+                                            help="Run uncalibrated (steady BEM as is)"),
         wind_reference: str = typer.Option(
             "RtVAvgxh", "--wind-reference",
             help="Channel of the calibration record with the reference rotor-effective wind "
@@ -45,7 +51,13 @@ def register(app: typer.Typer) -> None:
         """Estimate thrust and rotor-effective wind; score against truth channels if present."""
         from towerwind.cli._common import dumps
         from towerwind.estimate.inverse_aero import AeroSurface
-        from towerwind.estimate.pipeline import calibrate, estimate_record, score
+        from towerwind.estimate.pipeline import (
+            FUSED_METHODS,
+            calibrate,
+            estimate_record,
+            model_calibration,
+            score,
+        )
         from towerwind.estimate.tower import TowerModel
         from towerwind.exceptions import ConfigurationError
         from towerwind.io import read_record, write_record
@@ -67,10 +79,10 @@ def register(app: typer.Typer) -> None:
         surf = AeroSurface.from_turbine(t)
         noise = {"TTDspFA": noise_deflection, "YawBrTAxp": noise_accel, "TwrBsMyt": noise_moment}
         if not method:
-            method = ["fused-dyn" if calibration_record is not None and tm is not None
-                      else "fused"]
+            method = ["fused" if tm is not None else "rotor-ekf"]
         cal = None
-        if calibration_record is not None:
+        cal_source = "none"
+        if calibration_record is not None and not no_calibration:
             cal_ds = read_record(calibration_record)
             if tm is not None:
                 cal_ds = record_at_dt(cal_ds, tm.dt)
@@ -79,17 +91,42 @@ def register(app: typer.Typer) -> None:
                 else ()
             cal = calibrate(surf, cal_ds, turbine=t, model=tm, wind_channel=wind_reference,
                             noise=noise, seed=seed + 1, tune=tune)
+            cal_source = f"calibration record {calibration_record}"
+        elif tm is not None and not no_calibration:
+            cal, cal_source = model_calibration(tm, t, wind_channel=wind_reference,
+                                                noise=noise, seed=seed + 1)
+        if cal is not None:
+            typer.secho(f"calibration: {cal_source}", err=True)
         if "fused-dyn" in method and (cal is None or tm is None):
-            raise ConfigurationError("--method fused-dyn needs --model and --calibration-record")
+            raise ConfigurationError("--method fused-dyn needs --model and a calibration with a "
+                                     "dynamic correction (--calibration-record, or a model "
+                                     "identified with --turbine on a record with the wind "
+                                     "reference)")
         methods = tuple(method)
         run = tuple(dict.fromkeys(methods + ("rotor-ekf",)))
         est = estimate_record(ds, turbine=t, model=tm, methods=run, surface=surf,
                               calibration=cal, noise=noise, seed=seed,
                               measurement=measurement)
+        uncal = ()
+        if cal is not None:
+            # the same methods without the calibration, as the issue asks for both
+            uncal = tuple(dict.fromkeys("fused-ekf" if m in FUSED_METHODS else m
+                                        for m in methods))
+            base = estimate_record(ds, turbine=t, model=tm, methods=uncal, surface=surf,
+                                   noise=noise, seed=seed, measurement=measurement)
+            for m in uncal:
+                for q in ("RtVAvgxh", "RtAeroFxh"):
+                    if f"{q}_{m}_est" in base:
+                        est[f"{q}_{m}-uncalibrated_est"] = base[f"{q}_{m}_est"]
+        est.attrs["calibration_source"] = cal_source
         write_record(est, out)
         if json_:
             res = score(est, ds, t_min=t_min)
+            without = {m: res.get(("fused-ekf" if m in FUSED_METHODS else m) + "-uncalibrated",
+                                  {}) for m in methods} if cal is not None else None
             report = {"methods": {m: res.get(m, {}) for m in methods},
+                      "without_calibration": without,
+                      "calibration_source": cal_source,
                       "baselines": {"hub_anemometer": res.get("hub_anemometer", {}),
                                     "rotor-ekf": res.get("rotor-ekf", {})},
                       "calibration": dict(cal) if cal else None, "out": str(out)}

@@ -26,9 +26,19 @@ def register(app: typer.Typer) -> None:
         horizon: int = typer.Option(None, "--horizon", help="Block rows (default: from data)"),
         validate: list[Path] = typer.Option(None, "--validate",
                                             help="Other record(s) for the validation VAF"),
-        turbine: str = typer.Option(None, "--turbine", help="Turbine name/.yaml/.fst (bem)"),
+        turbine: str = typer.Option(None, "--turbine",
+                                    help="Turbine name/.yaml/.fst (for --input bem and the "
+                                         "estimator calibration)"),
         wind_channel: str = typer.Option("RtVAvgxh", "--wind-channel",
-                                         help="Wind channel for --input bem"),
+                                         help="Rotor-averaged wind channel (m/s) for --input "
+                                              "bem and the calibration (a lidar's in the "
+                                              "field)"),
+        calibrate_: bool = typer.Option(
+            True, "--calibrate/--no-calibrate",
+            help="With a turbine (--turbine, or named by the record) and the wind channel in "
+                 "the record: also calibrate the fused estimator here (BEM thrust/torque "
+                 "scales, dynamic correction) and store it in the model file, which then "
+                 "holds the whole tuned estimator"),
         method: str = typer.Option("pbsid", "--method",
                                    help="pbsid (closed-loop consistent, default) or n4sid"),
         out: Path = typer.Option(..., "--out", help="Model JSON to write"),
@@ -83,6 +93,20 @@ def register(app: typer.Typer) -> None:
                 operating = operating_modes(ds, model, wind_channel=operating_input,
                                             output=output, decimate=decimate,
                                             t_min=t_min, t_max=t_max)
+        calibration = None
+        tname = turbine or ds.attrs.get("turbine")
+        if calibrate_ and tname and wind_channel in ds.data_vars:
+            from towerwind.estimate.pipeline import store_calibration
+            from towerwind.pipeline import calibrate_aero
+            from towerwind.turbine import load_turbine
+
+            t_obj = load_turbine(tname)
+            calibration = calibrate_aero(ds, t_obj, t_min=t_min, wind_channel=wind_channel,
+                                         model=model)
+            store_calibration(model, calibration, record=str(data), turbine=t_obj.name)
+        elif calibrate_ and not tname:
+            typer.secho("note: no calibration stored (give --turbine to store the fused "
+                        "estimator's calibration in the model file)", err=True)
         for w in caught:
             typer.secho(f"warning: {w.message}", fg=typer.colors.YELLOW, err=True)
         model.meta["vaf_percent"] = vaf_train
@@ -121,6 +145,11 @@ def register(app: typer.Typer) -> None:
             "vaf_percent": vaf_train,
             "vaf_validation_percent": (float(np.mean([v[-1] for v in val])) if val else None),
             "samples": model.meta["samples"],
+            "calibration": ({"thrust_scale": calibration["thrust_scale"],
+                             "torque_scale": calibration["torque_scale"],
+                             "dynamic_correction_fit_rmse_mps":
+                                 calibration.get("dynamic_correction", {}).get("fit_rmse")}
+                            if calibration else None),
             "seconds": time.perf_counter() - t_start,
         }
         if json_out:

@@ -20,12 +20,12 @@ __all__ = ["build_report", "thesis_comparison"]
 _METHOD_LABELS = {
     "RtAeroFxh_rls_est": "KF + RLS (thesis)",
     "RtAeroFxh_augmented_est": "augmented KF",
-    "RtAeroFxh_fused_est": "fused rotor + tower EKF",
+    "RtAeroFxh_fused-ekf_est": "fused rotor + tower EKF",
     "RtVAvgxh_rls_est": "KF + RLS, exact inverse",
     "RtVAvgxh_rls-nn_est": "KF + RLS, neural inverse (thesis)",
     "RtVAvgxh_augmented_est": "augmented KF, exact inverse",
     "RtVAvgxh_rotor-ekf_est": "rotor EKF (ROSCO-style baseline)",
-    "RtVAvgxh_fused_est": "fused rotor + tower EKF",
+    "RtVAvgxh_fused-ekf_est": "fused rotor + tower EKF",
     "RtAeroFxh_fused-dyn_est": "fused EKF + dynamic correction",
     "RtVAvgxh_fused-dyn_est": "fused EKF + dynamic correction",
 }

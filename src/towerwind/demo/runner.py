@@ -79,7 +79,7 @@ class DemoSettings:
     decimate: int = 2
     order: str = "auto"
     sysid_method: str = "n4sid"
-    methods: tuple[str, ...] = ("rls", "augmented", "rotor-ekf", "fused", "fused-dyn")
+    methods: tuple[str, ...] = ("rls", "augmented", "rotor-ekf", "fused-ekf", "fused-dyn")
     nn_hidden_layer_sizes: tuple[int, ...] = (24, 24, 24, 24, 24)
     nn_max_iter: int = 400
     nn_samples: int = 40000

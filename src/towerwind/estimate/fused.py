@@ -16,7 +16,8 @@ channel, seen through the tower dynamics, supplies the fast part of the thrust a
 of U. With an accelerometer alone the rotor side provides the mean that the tower
 cannot.
 
-Calibrated variant (the default best method, ``"fused-dyn"`` in the pipeline): with a
+Calibrated variant (the default best method, ``"fused"`` in the pipeline whenever the
+calibration has a correction; ``"fused-ekf"`` is the filter without it): with a
 :class:`~towerwind.estimate.correction.DynamicCorrection` fitted on a calibration record
 (:meth:`FusedEstimator.calibrate` with ``dynamic=True``) the wind output is corrected by
 a mean-preserving causal filter of the increments of (U, Omega, beta), and the thrust
@@ -142,9 +143,26 @@ class FusedEstimator:
         self.correction = correction
 
     @classmethod
-    def from_model(cls, path_or_model: Any, turbine: Any, **kwargs: Any) -> FusedEstimator:
-        """Create and :meth:`fit` from a tower model file/object and a turbine."""
-        return cls(TowerModel.load(path_or_model), turbine, **kwargs).fit()
+    def from_model(cls, path_or_model: Any, turbine: Any, *, calibrated: bool = True,
+                   **kwargs: Any) -> FusedEstimator:
+        """Create and :meth:`fit` from a tower model file/object and a turbine.
+
+        With ``calibrated`` (default) the calibration stored in the model file
+        (``towerwind identify`` on a record with a known rotor-averaged wind, or
+        :func:`~towerwind.estimate.pipeline.store_calibration`) sets ``thrust_scale``,
+        ``torque_scale`` and ``correction``, unless they are passed explicitly: the
+        model file is then the whole tuned estimator.
+        """
+        tm = TowerModel.load(path_or_model)
+        stored = tm.meta.get("calibration") if calibrated else None
+        if isinstance(stored, dict) and stored:
+            from towerwind.estimate.pipeline import model_calibration
+
+            cal, _ = model_calibration(tm, turbine, from_source=False)
+            kwargs.setdefault("thrust_scale", float(cal.get("thrust_scale", 1.0)))
+            kwargs.setdefault("torque_scale", float(cal.get("torque_scale", 1.0)))
+            kwargs.setdefault("correction", cal.get("dynamic_correction"))
+        return cls(tm, turbine, **kwargs).fit()
 
     def _p(self, name: str) -> float:
         v = getattr(self, name)

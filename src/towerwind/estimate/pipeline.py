@@ -6,6 +6,7 @@ Used by ``towerwind estimate`` and ``benchmarks/estimate_openfast.py``.
 from __future__ import annotations
 
 import time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -15,16 +16,21 @@ from towerwind.estimate.fused import FusedEstimator
 from towerwind.estimate.inverse_aero import AeroSurface, TableInverse
 from towerwind.estimate.rotor import RotorEKF
 from towerwind.estimate.thrust import ThrustEstimator
-from towerwind.estimate.tower import TowerModel, default_measurement_noise
+from towerwind.estimate.tower import TowerModel, _norm, default_measurement_noise
 from towerwind.estimate.tuning import add_sensor_noise
 from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
-from towerwind.exceptions import ConfigurationError, InputDataError
+from towerwind.exceptions import ConfigurationError, InputDataError, ModelError
 
-__all__ = ["BEST_METHOD", "METHODS", "Calibration", "calibrate", "estimate_record", "score"]
+__all__ = ["BEST_METHOD", "FUSED_METHODS", "METHODS", "Calibration", "calibrate",
+           "estimate_record", "model_calibration", "score", "store_calibration"]
 
-METHODS = ("rls", "augmented", "rotor-ekf", "fused", "fused-dyn")
-#: The best method (needs a calibration with ``dynamic_correction``).
-BEST_METHOD = "fused-dyn"
+METHODS = ("rls", "augmented", "rotor-ekf", "fused", "fused-dyn", "fused-ekf")
+#: The best method. It applies the calibration's ``dynamic_correction`` when there is
+#: one; ``fused-dyn`` is the same estimator but demands the correction, ``fused-ekf``
+#: the filter without it (the ablation).
+BEST_METHOD = "fused"
+#: The fused-estimator family (rotor + tower EKF).
+FUSED_METHODS = ("fused", "fused-dyn", "fused-ekf")
 
 
 class Calibration(dict):
@@ -102,6 +108,111 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     return cal
 
 
+_STORED_KEYS = ("record", "turbine", "wind_reference_channel")
+
+
+def store_calibration(model: Any, calibration: dict, *, record: str, turbine: str) -> None:
+    """Keep ``calibration`` in the model's ``meta["calibration"]`` (saved with the model).
+
+    The model file then carries everything a calibrated estimator needs, and
+    :func:`model_calibration` finds it again.
+
+    Parameters
+    ----------
+    model : StateSpaceModel or TowerModel
+        Model whose ``meta`` receives the calibration (its sample time must be the one
+        the dynamic correction was fitted at).
+    calibration : dict
+        From :func:`calibrate`.
+    record : str
+        The calibration record (path or name), for provenance.
+    turbine : str
+        Turbine name the BEM scales belong to.
+    """
+    from towerwind._json import to_jsonable
+
+    model.meta["calibration"] = to_jsonable({**dict(calibration), "record": str(record),
+                                             "turbine": str(turbine)})
+
+
+def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh",
+                      from_source: bool = True, noise: dict[str, float] | None = None,
+                      seed: int = 1) -> tuple[Calibration | None, str]:
+    """The calibration that comes with a tower model, and where it came from.
+
+    In this order:
+
+    1. the calibration stored in the model file (``towerwind identify`` stores one when
+       it knows the turbine and the identification record has ``wind_channel``);
+    2. with ``from_source``, a calibration made now on the record the model was
+       identified on (``meta["provenance"]["source"]``), when that record can still be
+       read and has ``wind_channel``;
+    3. none: ``(None, "none")``.
+
+    Parameters
+    ----------
+    model : TowerModel, StateSpaceModel or path
+    turbine : Turbine or str
+        The turbine the estimator runs for.
+    wind_channel : str
+        Reference rotor-averaged wind of the identification record (m/s), for 2.
+    from_source : bool
+        Allow step 2.
+    noise, seed
+        Sensor noise added to the identification record for step 2 (see
+        :func:`calibrate`).
+
+    Returns
+    -------
+    (Calibration or None, str)
+        The calibration and a one-line description of its source.
+
+    Raises
+    ------
+    ConfigurationError
+        The stored calibration belongs to another turbine.
+    """
+    from pathlib import Path
+
+    from towerwind.turbine import Turbine, load_turbine
+
+    tm = TowerModel.load(model)
+    t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
+    stored = tm.meta.get("calibration")
+    if isinstance(stored, dict) and stored:
+        owner = stored.get("turbine")
+        if owner and _norm(owner) != _norm(t.name):
+            raise ConfigurationError(
+                f"{tm.source or 'tower model'} carries a calibration for turbine {owner!r}, "
+                f"not {t.name!r}")
+        cal = Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS})
+        return cal, f"stored in the model file (calibrated on {stored.get('record', '?')})"
+    prov = tm.meta.get("provenance")
+    src = prov.get("source") if isinstance(prov, dict) else None
+    if from_source and src and Path(str(src)).is_file():
+        from towerwind.io import read_record
+        from towerwind.pipeline import record_at_dt
+
+        try:
+            ds = read_record(src)
+        except Exception:
+            return None, "none"
+        if wind_channel not in ds or any(ch not in ds for ch in tm.output_names):
+            return None, "none"
+        ds = record_at_dt(ds, tm.dt)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                cal = calibrate(AeroSurface.from_turbine(t), ds, turbine=t, model=tm,
+                                wind_channel=wind_channel, noise=noise, seed=seed)
+        except (InputDataError, ConfigurationError, ModelError) as exc:
+            warnings.warn(f"no calibration from the identification record {src}: {exc}",
+                          stacklevel=2)
+            return None, "none"
+        return cal, f"made on the model's identification record {src}"
+    return None, "none"
+
+
 def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
           wind_truth: str = "RtVAvgxh") -> dict[str, dict[str, float]]:
     """Metrics per estimate in ``out`` (``RtVAvgxh*_est`` / ``RtAeroFxh*_est``)."""
@@ -151,12 +262,17 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     model : TowerModel, StateSpaceModel or path, optional
         Needed by ``rls``, ``augmented`` and ``fused``.
     methods : tuple of str
-        Any of :data:`METHODS`.
+        Any of :data:`METHODS`: ``rls`` (thesis KF + RLS), ``augmented`` (augmented
+        KF), ``rotor-ekf`` (ROSCO-style rotor EKF), ``fused`` (rotor + tower EKF with
+        every part of ``calibration``, its dynamic correction included when present),
+        ``fused-dyn`` (the same, but the dynamic correction is required) and
+        ``fused-ekf`` (the filter alone: scale factors only, no dynamic correction).
     surface : AeroSurface, optional
         Default: BEM surface of the turbine.
     calibration : dict, optional
         ``thrust_scale``/``torque_scale`` (see :func:`calibrate`); default 1 (none).
-        Method ``fused-dyn`` needs its ``dynamic_correction``.
+        Method ``fused-dyn`` needs its ``dynamic_correction``; ``fused`` uses it when
+        present.
     noise : dict, optional
         Sensor noise sigma per tower channel (SI) added before estimation.
     seed : int
@@ -204,7 +320,7 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
         raise ConfigurationError("method 'fused-dyn' needs a calibration with a dynamic "
                                  "correction: calibrate(..., model=...) on a training record "
                                  "(CLI: --calibration-record)")
-    if any(m in methods for m in ("rls", "augmented", "fused", "fused-dyn")):
+    if any(m in methods for m in ("rls", "augmented", *FUSED_METHODS)):
         if model is None:
             raise ConfigurationError(f"methods {methods} need a tower model (--model)")
         tm = TowerModel.load(model)
@@ -246,7 +362,7 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                                                                        prefix="_rotor-ekf")
             out["RtVAvgxh_rotor-ekf_est"] = r["RtVAvgxh_rotor-ekf_est"]
         else:
-            corr = cal.get("dynamic_correction") if meth == "fused-dyn" else None
+            corr = cal.get("dynamic_correction") if meth != "fused-ekf" else None
             fe = FusedEstimator(tm, t, surface=surf, thrust_scale=kT, torque_scale=kQ,
                                 correction=corr, **(fused_kwargs or {})).fit(ds)
             r = fe.run(ds, measurements=Y, rotor_speed=om, prefix=f"_{meth}")
@@ -254,6 +370,8 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                 out[name] = r[name]
         el = time.perf_counter() - t0
         out.attrs[f"samples_per_second_{meth}"] = ds.sizes["time"] / el if el > 0 else np.inf
+        if meth in FUSED_METHODS:
+            out.attrs[f"dynamic_correction_{meth}"] = int(corr is not None)
     if not out.data_vars:
         raise InputDataError("nothing estimated")
     out.attrs["turbine"] = t.name

@@ -1,0 +1,65 @@
+"""Issue #5 through the command line exactly as its spec writes it, on OpenFAST records.
+
+``towerwind identify DATA --input RtAeroFxh --output TTDspFA --out tower.json`` (issue
+#4's command: no turbine given, identify's default decimation) on the pitch-excited
+NREL5MW_U14_PRBS_s1403, then ``towerwind estimate DATA --turbine nrel-5mw --model
+tower.json --method fused --out est.nc --json`` on records never seen (U14 seed 1401,
+U11 seed 1101). No calibration is named: the estimator calibrates on the model's own
+identification record. Independent reference: OpenFAST's RtVAvgxh and RtAeroFxh.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from towerwind.cli import app
+
+pytestmark = [pytest.mark.openfast, pytest.mark.slow]
+
+#: the issue's welib tower-nacelle KF (U14; the mean over its records is 0.435 m/s)
+WELIB = {"wind_rmse_mps": 0.452, "wind_lag_s": 0.37}
+
+
+def _outb(openfast_dir, case):
+    return str(openfast_dir / case / f"{case}.outb")
+
+
+@pytest.fixture(scope="module")
+def model_file(openfast_dir, tmp_path_factory):
+    d = tmp_path_factory.mktemp("of_cli")
+    r = CliRunner().invoke(app, ["identify", _outb(openfast_dir, "NREL5MW_U14_PRBS_s1403"),
+                                 "--input", "RtAeroFxh", "--output", "TTDspFA",
+                                 "--out", str(d / "tower.json")])
+    assert r.exit_code == 0, r.output
+    return d / "tower.json"
+
+
+@pytest.mark.parametrize("case,corr_min", [("NREL5MW_U14_TIB_s1401", 0.965),
+                                           ("NREL5MW_U11_TIB_s1101", 0.95)])
+def test_estimate_cli_meets_the_targets_without_naming_a_calibration(openfast_dir, model_file,
+                                                                     case, corr_min):
+    out_nc = model_file.parent / f"{case}.nc"
+    r = CliRunner().invoke(app, ["estimate", _outb(openfast_dir, case), "--turbine", "nrel-5mw",
+                                 "--model", str(model_file), "--method", "fused",
+                                 "--out", str(out_nc), "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output[r.output.index("{"):])
+    assert out["calibration_source"].startswith("made on the model's identification record")
+    m = out["methods"]["fused"]
+    assert m["wind_rmse_mps"] <= 0.40, m
+    assert m["wind_correlation"] >= corr_min, m
+    assert m["wind_lag_s"] <= 0.30, m
+    assert abs(m["wind_bias_mps"]) < 0.1, m
+    assert m["thrust_mean_abs_error_percent"] <= 5.0, m
+    assert m["wind_rmse_mps"] < WELIB["wind_rmse_mps"] and m["wind_lag_s"] < WELIB["wind_lag_s"]
+    for base in ("hub_anemometer", "rotor-ekf"):
+        b = out["baselines"][base]
+        assert m["wind_rmse_mps"] < b["wind_rmse_mps"] and m["wind_lag_s"] < b["wind_lag_s"]
+    # reported without the calibration too: the steady BEM's bias (it over-predicts
+    # the AeroDyn thrust, so the inverse reads the wind low) is what the calibration removes
+    plain = out["without_calibration"]["fused"]
+    assert plain["wind_bias_mps"] < -0.05 and plain["wind_rmse_mps"] > m["wind_rmse_mps"]
+    assert out_nc.is_file()
