@@ -9,6 +9,8 @@ rated) and 18 m/s for the NREL 5 MW with the project's simulator, and the OpenFA
   pitch perturbation, scored on 8 (two seeds), 11, 14 and 18 m/s;
 * WindPACT, simulated at 8 and 11 m/s: model and calibration from OpenFAST's
   WP1.5MW_U18_PRBS_s2803;
+* 5 MW, the same simulated records (8, 11, 18 m/s) with the model and calibration of
+  OpenFAST's NREL5MW_U14_PRBS_s1403 (cross-domain: simulator records, OpenFAST calibration);
 * 5 MW OpenFAST steady points: mean wind and thrust error of fused-dyn with the model and
   calibration of NREL5MW_U14_PRBS_s1403 (t >= 90 s, after the pluck decay).
 
@@ -84,6 +86,11 @@ def main() -> None:
     tr = read_record(DATA / case / f"{case}.outb")
     model = identify_tower(tr, output="TTDspFA", decimate=1, turbine=t.name)
     cal = calibrate(surf, tr, turbine=t, model=model, seed=1)
+    # cross-domain: OpenFAST's model and calibration on the simulator's records (the
+    # BEM scales and the correction carry AeroDyn's dynamics, which the simulator lacks)
+    for U, seed in ((8.0, 81), (8.0, 82), (11.0, 111), (18.0, 181), (18.0, 182)):
+        row(f"5 MW simulated {U:g} m/s (seed {seed}), model and calibration: OpenFAST s1403",
+            sim_record(t, U, seed), t, model, cal, surf)
     print("\nOpenFAST steady points (pluck runs, t >= 90 s), fused-dyn: mean wind error (m/s), "
           "mean thrust error (%)")
     for U in (11, 14, 18):

@@ -218,3 +218,20 @@ def test_online_estimator_from_a_calibrated_model_file(files: Path):
     assert explicit.thrust_scale == 0.9
     with pytest.raises(Exception, match="windpact-1.5mw"):
         FusedEstimator.from_model(files / "tower_cal.json", "nrel-5mw")
+
+
+def test_identify_keeps_the_model_when_the_calibration_is_impossible(files: Path):
+    # field record, accelerometer model: no load channels, and an accelerometer has no
+    # static gain to take the thrust scale from -> a warning, the model is still written
+    from towerwind.io import read_record
+
+    runner = CliRunner()
+    field = read_record(files / "ident.nc").drop_vars(["RtAeroFxh", "RtAeroMxh"])
+    write_record(field.rename({"RtVAvgxh": "LidarREWS"}), files / "lidar_acc.nc")
+    r = runner.invoke(app, ["identify", str(files / "lidar_acc.nc"), "--input", "bem",
+                            "--wind-channel", "LidarREWS", "--turbine", "windpact-1.5mw",
+                            "--output", "YawBrTAxp", "--t-min", "30",
+                            "--out", str(files / "tower_acc.json")])
+    assert r.exit_code == 0, r.output
+    assert "no calibration stored" in r.output
+    assert "calibration" not in json.loads((files / "tower_acc.json").read_text())["meta"]

@@ -97,13 +97,21 @@ def register(app: typer.Typer) -> None:
         tname = turbine or ds.attrs.get("turbine")
         if calibrate_ and tname and wind_channel in ds.data_vars:
             from towerwind.estimate.pipeline import store_calibration
+            from towerwind.exceptions import ConfigurationError, ModelError
             from towerwind.pipeline import calibrate_aero
             from towerwind.turbine import load_turbine
 
             t_obj = load_turbine(tname)
-            calibration = calibrate_aero(ds, t_obj, t_min=t_min, wind_channel=wind_channel,
-                                         model=model)
-            store_calibration(model, calibration, record=str(data), turbine=t_obj.name)
+            cal_ds = ds if t_max is None else ds.sel(time=slice(None, t_max))
+            try:
+                calibration = calibrate_aero(cal_ds, t_obj, t_min=t_min,
+                                             wind_channel=wind_channel, model=model)
+            except (InputDataError, ConfigurationError, ModelError) as exc:
+                # the model is still good; only the estimator calibration is missing
+                typer.secho(f"warning: no calibration stored: {exc}", fg=typer.colors.YELLOW,
+                            err=True)
+            else:
+                store_calibration(model, calibration, record=str(data), turbine=t_obj.name)
         elif calibrate_ and not tname:
             typer.secho("note: no calibration stored (give --turbine to store the fused "
                         "estimator's calibration in the model file)", err=True)
