@@ -99,11 +99,11 @@ def main() -> None:
                   f"NumPy loop / step = {npk / s:.1f}x")
         fe = FusedEstimator(m, "nrel-5mw", surface=surf).fit()
         s = per_step(lambda v, f=fe: f.step(v, 12.0, 8.0, 4.3e4), Y[:50000])
-        print(f"  fused     step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
+        print(f"  fused-ekf step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
         # the calibrated best method: the same filter + the dynamic correction
         fd = FusedEstimator(m, "nrel-5mw", surface=surf, correction=correction(rng)).fit()
         s = per_step(lambda v, f=fd: f.step(v, 12.0, 8.0, 4.3e4), Y[:50000])
-        print(f"  fused-dyn step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
+        print(f"  fused     step {s * 1e6:5.2f} us  (NumPy loop / step = {npk / s:.1f}x)")
     print("== whole-record run, 10^6 samples ==")
     m = modal_model(5)
     T = 1_000_000
@@ -123,7 +123,7 @@ def main() -> None:
     dc = correction(rng)
     for modes in (3, 4, 5):
         mm = modal_model(modes)
-        for name, corr in (("fused", None), ("fused-dyn", dc)):
+        for name, corr in (("fused-ekf", None), ("fused", dc)):
             fe = FusedEstimator(mm, "nrel-5mw", surface=surf, correction=corr).fit()
             fe.run(ds.isel(time=slice(0, 1000)))
             el = np.inf
