@@ -165,6 +165,11 @@ def test_identify_stores_the_calibration_and_estimate_uses_it(files: Path):
     assert saved.attrs["dynamic_correction_fused"] == 1
     assert saved.attrs["calibration_source"] == out["calibration_source"]
     assert "RtVAvgxh_fused-ekf-uncalibrated_est" in saved
+    # without --json: the same figures as a table
+    r = runner.invoke(app, args[:-1] + ["--out", str(files / "est_table.nc")])
+    assert r.exit_code == 0, r.output
+    assert "RMSE m/s" in r.output and "fused (uncalibrated)" in r.output
+    assert f"{fused['wind_rmse_mps']:.3f}" in r.output
     r = runner.invoke(app, args + ["--no-calibration", "--out", str(files / "est_nocal.nc")])
     assert r.exit_code == 0, r.output
     out = _json(r)

@@ -132,4 +132,35 @@ def register(app: typer.Typer) -> None:
                       "calibration": dict(cal) if cal else None, "out": str(out)}
             typer.echo(dumps(report))
         else:
+            res = score(est, ds, t_min=t_min)
+            _print_table(res, methods, cal_source, t_min)
             typer.echo(f"wrote {out}")
+
+
+def _print_table(res: dict, methods: tuple[str, ...], cal_source: str, t_min: float) -> None:
+    """The metrics as a table, when the record has truth channels (else nothing)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    rows = [(m, res.get(m, {})) for m in methods]
+    rows += [(f"{m} (uncalibrated)", res[k]) for m in methods
+             if (k := ("fused-ekf" if m.startswith("fused") else m) + "-uncalibrated") in res]
+    rows += [(f"baseline: {b}", res[b]) for b in ("rotor-ekf", "hub_anemometer") if b in res
+             and b not in methods]
+    rows = [(name, r) for name, r in rows if "wind_rmse_mps" in r
+            or "thrust_mean_abs_error_percent" in r]
+    if not rows:
+        return
+    cols = (("wind_rmse_mps", "RMSE m/s", "{:.3f}"), ("wind_bias_mps", "bias m/s", "{:+.3f}"),
+            ("wind_correlation", "corr", "{:.3f}"), ("wind_lag_s", "lag s", "{:+.3f}"),
+            ("coherence_mid", "coh 0.1-0.5 Hz", "{:.3f}"),
+            ("thrust_mean_abs_error_percent", "thrust err %", "{:.1f}"))
+    table = Table(title=f"against RtVAvgxh / RtAeroFxh, t >= {t_min:g} s; calibration: "
+                        f"{cal_source}", title_justify="left")
+    table.add_column("estimate")
+    for _, head, _ in cols:
+        table.add_column(head, justify="right")
+    for name, r in rows:
+        table.add_row(name, *(fmt.format(r[k]) if isinstance(r.get(k), float | int)
+                              and r[k] == r[k] else "" for k, _, fmt in cols))
+    Console(width=120).print(table)
