@@ -19,6 +19,13 @@ pitch (what a perfect thrust estimate would give a linearised inverse).
 
 ``--estimates DIR`` (NetCDF files written by ``towerwind estimate --out``, one per
 record, named ``<case>.nc``) adds the estimators' own (p = 1) coherence.
+
+A second table gives the floor of the thrust error (mean |F_hat - F| / mean |F|) on
+every shared turbulent record: the steady BEM at the TRUE rotor-averaged wind, with
+the thrust scale of the identification record of docs/estimate.md and with the
+record's own best scale; and the part of RtAeroFxh above 1 Hz (the error of the truth
+itself low-passed at 1 Hz, zero phase), which an estimator tracking the thrust below
+the 3P and blade frequencies leaves.
 """
 
 from __future__ import annotations
@@ -119,5 +126,50 @@ def main() -> None:
         print(f"| estimate {name} (1) | " + " | ".join(cells) + " |")
 
 
+THRUST_CASES = {  # record -> its calibration record (docs/estimate.md protocol)
+    "NREL5MW_U11_TIB_s1101": "NREL5MW_U14_PRBS_s1403",
+    "NREL5MW_U14_TIB_s1401": "NREL5MW_U14_PRBS_s1403",
+    "NREL5MW_U14_TIB_s1402": "NREL5MW_U14_PRBS_s1403",
+    "NREL5MW_U14_PRBS_s1403": "NREL5MW_U14_TIB_s1402",
+    "WP1.5MW_U14_TIB_s2401": "WP1.5MW_U18_PRBS_s2803",
+    "WP1.5MW_U18_PRBS_s2803": "WP1.5MW_U14_TIB_s2401",
+    "WP1.5MW_U25_TI12_s2501": "WP1.5MW_U18_PRBS_s2803",
+}
+
+
+def thrust_floor() -> None:
+    from towerwind.estimate import AeroSurface
+    from towerwind.estimate.inverse_aero import calibrate_scales
+    from towerwind.evaluate.metrics import thrust_mean_abs_error_percent
+    from towerwind.turbine import load_turbine
+
+    print("\nthrust error floor (%), t >= 60 s")
+    print("| record | BEM at true wind, calibration record's k_T | same, record's own k_T "
+          "| RtAeroFxh content above 1 Hz |")
+    print("|---|---|---|---|")
+    surfaces = {}
+    for case, cal in THRUST_CASES.items():
+        name = "nrel-5mw" if case.startswith("NREL") else "windpact-1.5mw"
+        if name not in surfaces:
+            t = load_turbine(name)
+            surfaces[name] = (t, AeroSurface.from_turbine(t))
+        t, surf = surfaces[name]
+        k_cal = calibrate_scales(surf, read_record(DATA / cal / f"{cal}.outb"),
+                                 turbine=t)["thrust_scale"]
+        ds = read_record(DATA / case / f"{case}.outb")
+        keep = ds["time"].values >= T_MIN
+        dt = float(np.median(np.diff(ds["time"].values)))
+        F = channel_si(ds, "RtAeroFxh")[keep]
+        Fb = surf.thrust(channel_si(ds, "RtVAvgxh")[keep], channel_si(ds, "RotSpeed")[keep],
+                         np.degrees(channel_si(ds, "BldPitch1"))[keep])
+        k_own = float(np.dot(Fb, F) / np.dot(Fb, Fb))
+        b, a = scipy.signal.butter(2, 1.0, fs=1.0 / dt)
+        low = scipy.signal.filtfilt(b, a, F)
+        print(f"| {case} | {thrust_mean_abs_error_percent(k_cal * Fb, F):.1f} | "
+              f"{thrust_mean_abs_error_percent(k_own * Fb, F):.1f} | "
+              f"{thrust_mean_abs_error_percent(low, F):.1f} |", flush=True)
+
+
 if __name__ == "__main__":
     main()
+    thrust_floor()
