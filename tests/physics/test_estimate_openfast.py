@@ -75,7 +75,16 @@ def test_best_method_meets_the_issue_targets_on_held_out_seeds(setup, case):
     s = setup
     ds = s["tests"][case]
     Y = add_sensor_noise(ds, ["TTDspFA"], seed=0, noise={"TTDspFA": 1e-3})
-    out = s["best"].run(ds, measurements=Y)
+    import warnings
+
+    from towerwind.estimate.correction import CalibrationRangeWarning
+
+    # calibrated on the PRBS record (0.36 deg rms pitch above 1 Hz): a normal record is
+    # within its range, no warning
+    assert s["best"].correction.pitch_activity_deg_ > 0.3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationRangeWarning)
+        out = s["best"].run(ds, measurements=Y)
     U_true, keep = _truth(ds, "RtVAvgxh")
     F_true, _ = _truth(ds, "RtAeroFxh")
     m = wind_metrics(out["RtVAvgxh_fused_est"].values[keep], U_true, 0.01)

@@ -240,3 +240,40 @@ def test_identify_keeps_the_model_when_the_calibration_is_impossible(files: Path
     assert r.exit_code == 0, r.output
     assert "no calibration stored" in r.output
     assert "calibration" not in json.loads((files / "tower_acc.json").read_text())["meta"]
+
+
+def test_a_pitch_perturbation_unseen_in_calibration_is_warned(files: Path):
+    # calibrated on normal operation, run on a record with a random binary pitch
+    # perturbation: the correction's pitch terms do not hold there -> a warning
+    import warnings
+
+    from towerwind.estimate import FusedEstimator
+    from towerwind.estimate.correction import CalibrationRangeWarning, DynamicCorrection
+    from towerwind.io import read_record
+
+    runner = CliRunner()
+    _ensure_model(runner, files)
+    from towerwind.pipeline import record_at_dt
+
+    # identify's default model runs at 50 Hz: the records are taken every second sample
+    normal = record_at_dt(read_record(files / "test.nc"), 0.02)
+    prbs = record_at_dt(read_record(files / "ident.nc"), 0.02)
+    fe = FusedEstimator(files / "tower.json", "windpact-1.5mw").calibrate(
+        normal, dynamic=True, t_min=30.0)
+    assert fe.correction.pitch_activity_deg_ < 0.05  # controller pitch only
+    with pytest.warns(CalibrationRangeWarning, match="pitch perturbation"):
+        fe.run(prbs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationRangeWarning)
+        fe.run(normal)
+    # the statistic travels with the correction (model file, calibration dict)
+    back = DynamicCorrection.from_dict(fe.correction.to_dict())
+    assert back.pitch_activity_deg_ == pytest.approx(fe.correction.pitch_activity_deg_)
+    # calibrated on the perturbed record itself: no warning on either record
+    fe2 = FusedEstimator(files / "tower.json", "windpact-1.5mw").calibrate(
+        prbs, dynamic=True, t_min=30.0)
+    assert fe2.correction.pitch_activity_deg_ > 0.2  # the +-0.5 deg random binary signal
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationRangeWarning)
+        fe2.run(normal)
+        fe2.run(prbs)

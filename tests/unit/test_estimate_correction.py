@@ -138,3 +138,20 @@ def test_modal_tower_identification_recovers_a_known_mode():
     assert m.meta["vaf_percent"] > 99.0
     with pytest.raises(InputDataError, match="YawBrTAxp"):
         identify_modal_tower(ds, output="YawBrTAxp")
+
+
+def test_pitch_activity_separates_a_random_binary_perturbation_from_control():
+    # +-0.5 deg random binary signal, 0.2 s clock: about 62 % of its variance lies above
+    # 1 Hz (sinc^2 spectrum), so an ideal high-pass gives 0.5 * sqrt(0.62) = 0.39 deg rms
+    from towerwind.estimate.correction import pitch_activity_deg
+
+    dt = 0.01
+    rng = np.random.default_rng(3)
+    t = np.arange(60000) * dt
+    prbs = 0.5 * np.repeat(rng.choice([-1.0, 1.0], t.size // 20), 20)
+    control = 3.0 * np.sin(2 * np.pi * 0.1 * t) + 1.0 * np.sin(2 * np.pi * 0.3 * t)
+    a_prbs = pitch_activity_deg(np.radians(control + prbs), dt)
+    a_ctrl = pitch_activity_deg(np.radians(control), dt)
+    assert 0.33 < a_prbs < 0.45, a_prbs
+    assert a_ctrl < 0.01, a_ctrl
+    assert np.isnan(pitch_activity_deg(np.radians(control[:10]), dt))

@@ -30,7 +30,35 @@ import numpy as np
 from towerwind.estimate import _kernels as kn
 from towerwind.exceptions import ConfigurationError, InputDataError
 
-__all__ = ["DEFAULT_CORRECTION_INPUTS", "DEFAULT_CORRECTION_LAGS_S", "DynamicCorrection"]
+__all__ = ["DEFAULT_CORRECTION_INPUTS", "DEFAULT_CORRECTION_LAGS_S", "CalibrationRangeWarning",
+           "DynamicCorrection", "pitch_activity_deg"]
+
+#: Corner (Hz) of the pitch activity statistic: above the controller's pitch response to
+#: turbulence (a few 0.01 deg rms on the shared records), where a random-binary pitch
+#: perturbation puts most of its power (about 0.4 deg rms).
+PITCH_ACTIVITY_HZ = 1.0
+#: A record with this many times the calibration record's pitch activity gets a warning.
+PITCH_ACTIVITY_RATIO = 5.0
+
+
+class CalibrationRangeWarning(UserWarning):
+    """The record is outside what the calibration record covered."""
+
+
+def pitch_activity_deg(pitch_rad: Any, dt: float) -> float:
+    """RMS (deg) of the blade pitch above :data:`PITCH_ACTIVITY_HZ` (zero-phase high-pass).
+
+    Normal closed-loop operation gives a few hundredths of a degree; a ±0.5 deg random
+    binary perturbation about 0.4 deg. NaN samples are ignored (NaN if too few remain).
+    """
+    import scipy.signal
+
+    b = np.degrees(np.asarray(pitch_rad, float).ravel())
+    b = b[np.isfinite(b)]
+    if dt <= 0 or b.size < 64 or PITCH_ACTIVITY_HZ >= 0.5 / dt:
+        return float("nan")
+    num, den = scipy.signal.butter(2, PITCH_ACTIVITY_HZ, btype="high", fs=1.0 / dt)
+    return float(np.std(scipy.signal.filtfilt(num, den, b)))
 
 #: Signals of the default correction: the estimate itself ("wind", m/s), rotor speed
 #: (rad/s) and blade pitch (rad).
@@ -208,9 +236,12 @@ class DynamicCorrection:
     def to_dict(self) -> dict:
         """JSON-able description (inputs, lags in samples, dt, coefficients)."""
         self._check_fitted()
-        return {"inputs": list(self.inputs), "lags_samples": self.lags_.tolist(),
-                "dt": self.dt_, "coef": self.coef_.tolist(), "ridge": float(self.ridge),
-                "fit_rmse": dict(self.fit_rmse_)}
+        d = {"inputs": list(self.inputs), "lags_samples": self.lags_.tolist(),
+             "dt": self.dt_, "coef": self.coef_.tolist(), "ridge": float(self.ridge),
+             "fit_rmse": dict(self.fit_rmse_)}
+        if getattr(self, "pitch_activity_deg_", None) is not None:
+            d["pitch_activity_deg"] = float(self.pitch_activity_deg_)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> DynamicCorrection:
@@ -230,8 +261,31 @@ class DynamicCorrection:
         self.lags_ = lags
         self.dt_ = dt
         self.fit_rmse_ = dict(d.get("fit_rmse", {}))
+        pa = d.get("pitch_activity_deg")
+        self.pitch_activity_deg_ = None if pa is None else float(pa)
         self._build()
         return self
+
+    def check_pitch_activity(self, pitch_rad: Any, dt: float, *, source: str = "record") -> None:
+        """Warn when ``pitch_rad`` has far more fast pitch activity than the calibration.
+
+        The pitch terms of the correction learn how the controller's pitch follows the
+        wind on the calibration record; a pitch perturbation (random binary signal)
+        breaks that relation (docs/estimate.md, "Limits").
+        """
+        ref = getattr(self, "pitch_activity_deg_", None)
+        if ref is None or not np.isfinite(ref):
+            return
+        act = pitch_activity_deg(pitch_rad, dt)
+        if np.isfinite(act) and act > 0.05 and act > PITCH_ACTIVITY_RATIO * max(ref, 1e-3):
+            import warnings
+
+            warnings.warn(
+                f"{source}: the blade pitch has {act:.3f} deg rms above "
+                f"{PITCH_ACTIVITY_HZ:g} Hz, {act / max(ref, 1e-3):.0f}x the calibration "
+                f"record's {ref:.3f} deg (a pitch perturbation?): the dynamic correction was "
+                "not fitted for it; compare with method 'fused-ekf', or calibrate on a "
+                "record with the same pitch activity", CalibrationRangeWarning, stacklevel=3)
 
     def check_dt(self, dt: float, *, source: str = "record") -> None:
         """Raise :class:`ConfigurationError` if ``dt`` differs from the fitted sample time."""
