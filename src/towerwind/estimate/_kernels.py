@@ -720,7 +720,9 @@ def rotor_ekf_run(const, work, om, pit, qgen, U_out, om_out):
 # (relative) wind, a random walk, and b a slow thrust-model bias (random walk,
 # in scaled thrust units). Measurements: rotor speed and the p tower outputs.
 # const: [dt, n, p, qom, qU, qb, rom, u_off, u_scale, A(n*n), B(n), C(p*n), D(p),
-#         Qx(n*n), Ry(p*p), lo(n), hi(n), aero block...]  (lo/hi: nonzero columns of A's rows)
+#         Qx(n*n), Ry(p*p), lo(n), hi(n), aero block...]  (lo/hi: nonzero columns of A's rows;
+#         Ry is diagonal: independent sensor noises, so the measurement rows are processed
+#         one at a time)
 # work: [s(N), P(N*N), count, F_last, scratch, y_in(p), x_corr(3)] with N = n + 3; the
 # scratch holds every temporary of a step, so a step allocates nothing.
 
@@ -729,7 +731,7 @@ def rotor_ekf_run(const, work, om, pit, qgen, U_out, om_out):
 def _fused_scratch(n, p):
     N = n + 3
     nm = p + 1
-    return nm * N + 3 * nm + 5 * nm * nm + 2 * N * nm + 2 * N * N + n
+    return nm * N + 3 * nm + 2 * N + N * N + n
 
 
 @njit(cache=True)
@@ -772,35 +774,23 @@ def _fused_views(const, work):
     w = N + N * N + 2
     H = work[w:w + nm * N].reshape((nm, N))
     w += nm * N
-    ym = work[w:w + 2 * nm]  # [row index into Rm, first and last+1 nonzero column of H]
+    ym = work[w:w + 2 * nm]  # [noise row (0 rotor, 1 + i output i), kind of H row]
     w += 2 * nm
     e = work[w:w + nm]
     w += nm
-    Rm = work[w:w + nm * nm].reshape((nm, nm))
-    w += nm * nm
-    Rk = work[w:w + nm * nm].reshape((nm, nm))
-    w += nm * nm
-    S = work[w:w + nm * nm].reshape((nm, nm))
-    w += nm * nm
-    Si = work[w:w + nm * nm].reshape((nm, nm))
-    w += nm * nm
-    Wa = work[w:w + nm * nm].reshape((nm, nm))
-    w += nm * nm
-    PHt = work[w:w + N * nm].reshape((N, nm))
-    w += N * nm
-    K = work[w:w + N * nm].reshape((N, nm))
-    w += N * nm
-    w += N * N  # (spare)
+    v = work[w:w + N]  # P h of the measurement row being processed
+    w += N
+    d = work[w:w + N]  # state change of the update so far
+    w += N
     T1 = work[w:w + N * N].reshape((N, N))
     w += N * N
     xt = work[w:w + n]
-    return (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K,
-            T1, xt)
+    return (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, v, d, T1, xt)
 
 
 @njit(cache=True, error_model="numpy")
-def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si,
-                Wa, PHt, K, T1, xt, om_meas, y, pit, qgen):
+def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, v, d, T1, xt,
+                om_meas, y, pit, qgen):
     dt = const[0]
     n = A.shape[0]
     p = C.shape[0]
@@ -831,7 +821,7 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
     if math.isfinite(om_meas):
         H[r, 0] = 1.0
         e[r] = om_meas - om
-        ym[r] = 0.0  # row index 0 of Rm
+        ym[r] = 0.0  # the rotor-speed noise
         ym[nm + r] = 0.0  # H row r is nonzero in column 0 only
         r += 1
     for i in range(p):
@@ -845,63 +835,45 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
         H[r, iU] = D[i] * dF_dU / u_sc
         H[r, ib] = D[i]
         e[r] = y[i] - acc
-        ym[r] = 1.0 + i  # row index of Rm
+        ym[r] = 1.0 + i  # output i's noise
         ym[nm + r] = 1.0 if D[i] == 0.0 else 2.0  # columns 1..n (a deflection) or all
         r += 1
     nk = r
     if nk < nm:
         aux[0] += 1.0
-    if nk > 0:
-        for i in range(nm):
-            for j in range(nm):
-                Rm[i, j] = 0.0
-        Rm[0, 0] = rom
-        for i in range(p):
-            for j in range(p):
-                Rm[1 + i, 1 + j] = Ry[i, j]
-        for i in range(nk):
-            for j in range(nk):
-                Rk[i, j] = Rm[int(ym[i]), int(ym[j])]
-        # PHt = P H^T, S = H PHt + Rk, over the nonzero columns of each H row only
-        for j in range(nk):
-            kind = ym[nm + j]
-            q0 = 0 if kind != 1.0 else 1
-            q1 = 1 if kind == 0.0 else (n + 1 if kind == 1.0 else N)
-            for i in range(N):
-                acc = 0.0
-                for q in range(q0, q1):
-                    acc += P[i, q] * H[j, q]
-                PHt[i, j] = acc
-        for i in range(nk):
-            kind = ym[nm + i]
-            q0 = 0 if kind != 1.0 else 1
-            q1 = 1 if kind == 0.0 else (n + 1 if kind == 1.0 else N)
-            for j in range(nk):
-                acc = Rk[i, j]
-                for q in range(q0, q1):
-                    acc += H[i, q] * PHt[q, j]
-                S[i, j] = acc
-        _inv_ws(S, Si, Wa, nk)
-        for i in range(N):
-            for j in range(nk):
-                acc = 0.0
-                for q in range(nk):
-                    acc += PHt[i, q] * Si[q, j]
-                K[i, j] = acc
+    # Independent measurement noises (Ry diagonal): the rows are processed one at a time,
+    # the sequential form of the batch update (no matrix inverse; the rotor-speed row
+    # touches one column only). With H held at the prediction, row j's innovation is
+    # e_j - H_j (s - s_prior).
+    for i in range(N):
+        d[i] = 0.0
+    for j in range(nk):
+        kind = ym[nm + j]
+        q0 = 0 if kind != 1.0 else 1
+        q1 = 1 if kind == 0.0 else (n + 1 if kind == 1.0 else N)
+        ri = int(ym[j])
+        sj = rom if ri == 0 else Ry[ri - 1, ri - 1]
         for i in range(N):
             acc = 0.0
-            for j in range(nk):
-                acc += K[i, j] * e[j]
-            s[i] += acc
-        # P = P - K (P H^T)^T (= the Joseph form for the optimal gain); K PHt^T is
-        # symmetric, so the upper triangle is computed and mirrored
+            for q in range(q0, q1):
+                acc += P[i, q] * H[j, q]
+            v[i] = acc
+        ej = e[j]
+        for q in range(q0, q1):
+            sj += H[j, q] * v[q]
+            ej -= H[j, q] * d[q]
+        g = ej / sj
+        inv = 1.0 / sj
         for i in range(N):
-            for j in range(i, N):
-                acc = P[i, j]
-                for q in range(nk):
-                    acc -= K[i, q] * PHt[j, q]
-                P[i, j] = acc
-                P[j, i] = acc
+            s[i] += v[i] * g
+            d[i] += v[i] * g
+        # P = P - v v^T / s_j (symmetric: upper triangle, mirrored)
+        for i in range(N):
+            vi = v[i] * inv
+            for jj in range(i, N):
+                acc = P[i, jj] - vi * v[jj]
+                P[i, jj] = acc
+                P[jj, i] = acc
     om = s[0]
     U = s[iU]
     b = s[ib]
@@ -992,10 +964,10 @@ def _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, 
 @njit(cache=True)
 def fused_step(const, work, om_meas, y, pit, qgen):
     """One EKF step (update with the sample, then predict); returns the wind U (m/s)."""
-    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K, T1,
+    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, v, d, T1,
      xt) = _fused_views(const, work)
-    return _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk,
-                       S, Si, Wa, PHt, K, T1, xt, om_meas, y, pit, qgen)
+    return _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, v, d, T1,
+                       xt, om_meas, y, pit, qgen)
 
 
 @njit(cache=True)
@@ -1012,12 +984,12 @@ def fused_online_step(oconst, work, om_meas, pit, qgen):
     ncf = int(oconst[mo - 2])
     ncc = int(oconst[mo - 1])
     const = oconst[:ncf]
-    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K, T1,
+    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, v, d, T1,
      xt) = _fused_views(const, work)
     p = C.shape[0]
     yin = work[nwf - p - 3:nwf - 3]
-    U = _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk,
-                    S, Si, Wa, PHt, K, T1, xt, om_meas, yin, pit, qgen)
+    U = _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, v, d, T1, xt,
+                    om_meas, yin, pit, qgen)
     if ncc == 0:
         return U
     xc = work[nwf - 3:nwf]
@@ -1029,13 +1001,12 @@ def fused_online_step(oconst, work, om_meas, pit, qgen):
 
 @njit(cache=True)
 def fused_run(const, work, om, Y, pit, qgen, U_out, F_out, flag_out):
-    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, Rm, Rk, S, Si, Wa, PHt, K, T1,
+    (A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e, v, d, T1,
      xt) = _fused_views(const, work)
     for k in range(om.shape[0]):
         before = aux[0]
         U_out[k] = _fused_core(const, A, B, C, D, Qx, Ry, lo, hi, ab, s, P, aux, H, ym, e,
-                               Rm, Rk, S, Si, Wa, PHt, K, T1, xt, om[k], Y[k], pit[k],
-                               qgen[k])
+                               v, d, T1, xt, om[k], Y[k], pit[k], qgen[k])
         F_out[k] = aux[1]
         flag_out[k] = 1 if aux[0] > before else 0
 

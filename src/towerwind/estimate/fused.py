@@ -257,6 +257,7 @@ class FusedEstimator:
             sig = np.full(p, sig[0])
         if sig.size != p or np.any(sig <= 0):
             raise ConfigurationError(f"measurement_noise must be {p} positive value(s)")
+        # diagonal (independent sensors): the kernel processes the rows one at a time
         Ry = np.diag((sig / m.output_scale) ** 2)
         Qx = self._p("process_noise_scale") * m.default_process_cov()
         dt = m.dt
