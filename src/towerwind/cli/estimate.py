@@ -96,7 +96,9 @@ def register(app: typer.Typer) -> None:
             cal, cal_source = model_calibration(tm, t, wind_channel=wind_reference,
                                                 noise=noise, seed=seed + 1)
         if cal is not None:
-            typer.secho(f"calibration: {cal_source}", err=True)
+            hint = (" (made anew on every run: `towerwind identify --turbine ...` stores it in "
+                    "the model file)" if cal_source.startswith("made on") else "")
+            typer.secho(f"calibration: {cal_source}{hint}", err=True)
         if "fused-dyn" in method and (cal is None or tm is None):
             raise ConfigurationError("--method fused-dyn needs --model and a calibration with a "
                                      "dynamic correction (--calibration-record, or a model "
