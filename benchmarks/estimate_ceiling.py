@@ -42,6 +42,7 @@ from towerwind.estimate.tuning import add_sensor_noise
 from towerwind.io import channel_si, read_record
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from estimate_openfast import CASES as CASES_OF_PROTOCOL  # record -> calibration record
 from estimate_openfast import DATA
 
 CASES = ("NREL5MW_U14_TIB_s1401", "NREL5MW_U14_TIB_s1402", "NREL5MW_U11_TIB_s1101",
@@ -126,15 +127,6 @@ def main() -> None:
         print(f"| estimate {name} (1) | " + " | ".join(cells) + " |")
 
 
-THRUST_CASES = {  # record -> its calibration record (docs/estimate.md protocol)
-    "NREL5MW_U11_TIB_s1101": "NREL5MW_U14_PRBS_s1403",
-    "NREL5MW_U14_TIB_s1401": "NREL5MW_U14_PRBS_s1403",
-    "NREL5MW_U14_TIB_s1402": "NREL5MW_U14_PRBS_s1403",
-    "NREL5MW_U14_PRBS_s1403": "NREL5MW_U14_TIB_s1402",
-    "WP1.5MW_U14_TIB_s2401": "WP1.5MW_U18_PRBS_s2803",
-    "WP1.5MW_U18_PRBS_s2803": "WP1.5MW_U14_TIB_s2401",
-    "WP1.5MW_U25_TI12_s2501": "WP1.5MW_U18_PRBS_s2803",
-}
 
 
 def thrust_floor() -> None:
@@ -148,7 +140,7 @@ def thrust_floor() -> None:
           "| RtAeroFxh content above 1 Hz |")
     print("|---|---|---|---|")
     surfaces = {}
-    for case, cal in THRUST_CASES.items():
+    for case, cal in CASES_OF_PROTOCOL.items():
         name = "nrel-5mw" if case.startswith("NREL") else "windpact-1.5mw"
         if name not in surfaces:
             t = load_turbine(name)

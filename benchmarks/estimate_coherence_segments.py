@@ -5,9 +5,9 @@ means (0.02-0.1 Hz / 0.1-0.5 Hz) of the magnitude-squared coherence with RtVAvgx
 the hub anemometer (Wind1VelX: no estimator involved, so it pins down the metric),
 ROSCO's compiled EKF (when the ``rosco`` package imports) and towerwind's best method
 (``fused``: model and calibration from NREL5MW_U14_PRBS_s1403, 1 mm noise), t >= 60 s,
-Hann window, 50 % overlap, with 20-, 50-, 81.92- and 100-s segments. towerwind's metric
-(:func:`towerwind.evaluate.metrics.band_coherence`) uses 100 s for the low band and 20 s
-for the mid band (two bins below the band's lower edge). Fewer, longer segments read
+Hann window, 50 % overlap (:func:`towerwind.evaluate.metrics.band_coherence` with its
+``nperseg``), with 20-, 50-, 81.92- and 100-s segments. Its default is 100 s for the low
+band and 20 s for the mid band (two bins below the band's lower edge). Fewer, longer segments read
 higher (the estimate's upward bias is about 1/number of segments).
 
     .venv/bin/python benchmarks/estimate_coherence_segments.py   # about 6 min with ROSCO
@@ -20,10 +20,10 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import scipy.signal
 
 from towerwind.estimate import AeroSurface
 from towerwind.estimate.pipeline import calibrate, estimate_record
+from towerwind.evaluate.metrics import band_coherence
 from towerwind.io import channel_si, read_record
 from towerwind.sysid import identify_tower
 from towerwind.turbine import load_turbine
@@ -37,9 +37,8 @@ BANDS = ((0.02, 0.1), (0.1, 0.5))
 
 
 def band_means(est: np.ndarray, true: np.ndarray, dt: float, seg_s: float) -> list[float]:
-    f, c = scipy.signal.coherence(est, true, fs=1.0 / dt, window="hann",
-                                  nperseg=int(round(seg_s / dt)), detrend="constant")
-    return [float(c[(f >= lo - 1e-9) & (f <= hi + 1e-9)].mean()) for lo, hi in BANDS]
+    n = int(round(seg_s / dt))
+    return [band_coherence(est, true, dt, lo, hi, nperseg=n) for lo, hi in BANDS]
 
 
 def main() -> None:

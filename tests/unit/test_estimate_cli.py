@@ -43,6 +43,14 @@ def _ensure_model(runner, files: Path) -> None:
                             "--out", str(files / "tower.json")])
 
 
+def _lidar_record(src: Path, dst: Path) -> None:
+    """A field-like copy of a record: no load channels, the reference wind as a lidar's."""
+    from towerwind.io import read_record
+
+    field = read_record(src).drop_vars(["RtAeroFxh", "RtAeroMxh"])
+    write_record(field.rename({"RtVAvgxh": "LidarREWS"}), dst)
+
+
 def test_identify_then_estimate(files: Path):
     runner = CliRunner()
     r = runner.invoke(app, ["identify", str(files / "ident.nc"), "--input", "RtAeroFxh",
@@ -78,12 +86,10 @@ def test_model_of_another_turbine_is_refused(files: Path):
 
 def test_calibration_on_a_lidar_record_without_load_channels(files: Path):
     # a field record: no RtAeroFxh / RtAeroMxh, the reference wind in a lidar channel
-    from towerwind.io import read_record
 
     runner = CliRunner()
     _ensure_model(runner, files)
-    field = read_record(files / "ident.nc").drop_vars(["RtAeroFxh", "RtAeroMxh"])
-    write_record(field.rename({"RtVAvgxh": "LidarREWS"}), files / "lidar.nc")
+    _lidar_record(files / "ident.nc", files / "lidar.nc")
     r = runner.invoke(app, ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
                             "--model", str(files / "tower.json"),
                             "--calibration-record", str(files / "lidar.nc"),
@@ -228,11 +234,9 @@ def test_online_estimator_from_a_calibrated_model_file(files: Path):
 def test_identify_keeps_the_model_when_the_calibration_is_impossible(files: Path):
     # field record, accelerometer model: no load channels, and an accelerometer has no
     # static gain to take the thrust scale from -> a warning, the model is still written
-    from towerwind.io import read_record
 
     runner = CliRunner()
-    field = read_record(files / "ident.nc").drop_vars(["RtAeroFxh", "RtAeroMxh"])
-    write_record(field.rename({"RtVAvgxh": "LidarREWS"}), files / "lidar_acc.nc")
+    _lidar_record(files / "ident.nc", files / "lidar_acc.nc")
     r = runner.invoke(app, ["identify", str(files / "lidar_acc.nc"), "--input", "bem",
                             "--wind-channel", "LidarREWS", "--turbine", "windpact-1.5mw",
                             "--output", "YawBrTAxp", "--t-min", "30",

@@ -148,40 +148,36 @@ def test_modal_coordinates_do_not_change_the_estimates(fe_dense):
     np.testing.assert_allclose(a, b, rtol=1e-9)
 
 
+def _step_matches_twin(fe, om, y, pit, qg):
+    """One kernel step of ``fe`` against the dense NumPy twin from the same state."""
+    N = fe.model_.n_states + 3
+    s_ref, P_ref, U_ref = _twin_step(fe._const, fe._work.copy(), om, y, pit, qg)
+    U = kn.fused_step(fe._const, fe._work, om, y, pit, qg)
+    assert U == pytest.approx(U_ref, rel=1e-10, abs=1e-10)
+    np.testing.assert_allclose(fe._work[:N], s_ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fe._work[N:N + N * N].reshape(N, N), P_ref, rtol=1e-8,
+                               atol=1e-14)
+
+
 def test_fused_kernel_matches_numpy_twin_dense_model(fe_dense):
     # the sparse row loops of the kernel against the dense NumPy twin, 6 tower states
     rng = np.random.default_rng(1)
     om0 = 12.1 * np.pi / 30
     fe_dense.reset(rotor_speed=om0, wind=13.0, pitch=np.radians(6.0))
-    N = fe_dense.model_.n_states + 3
     for _ in range(100):
-        y = np.array([rng.normal()])
-        w_before = fe_dense._work.copy()
-        s_ref, P_ref, U_ref = _twin_step(fe_dense._const, w_before, om0, y, 0.1, 4.2e4)
-        U = kn.fused_step(fe_dense._const, fe_dense._work, om0, y, 0.1, 4.2e4)
-        assert U == pytest.approx(U_ref, rel=1e-10, abs=1e-10)
-        np.testing.assert_allclose(fe_dense._work[:N], s_ref, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(fe_dense._work[N:N + N * N].reshape(N, N), P_ref,
-                                   rtol=1e-8, atol=1e-14)
+        _step_matches_twin(fe_dense, om0, np.array([rng.normal()]), 0.1, 4.2e4)
 
 
 def test_fused_kernel_matches_numpy_twin(fe):
     rng = np.random.default_rng(0)
     om0 = 12.1 * np.pi / 30
     fe.reset(rotor_speed=om0, wind=13.0, pitch=np.radians(6.0))
-    N = fe.model_.n_states + 3
     for _ in range(200):
         om = om0 + 0.01 * rng.normal()
         y = np.array([rng.normal()])
         pit = np.radians(6.0 + rng.normal())
         qg = 4.2e4 + 500 * rng.normal()
-        w_before = fe._work.copy()
-        s_ref, P_ref, U_ref = _twin_step(fe._const, w_before, om, y, pit, qg)
-        U = kn.fused_step(fe._const, fe._work, om, y, pit, qg)
-        assert U == pytest.approx(U_ref, rel=1e-10, abs=1e-10)
-        np.testing.assert_allclose(fe._work[:N], s_ref, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(fe._work[N:N + N * N].reshape(N, N), P_ref, rtol=1e-8,
-                                   atol=1e-14)
+        _step_matches_twin(fe, om, y, pit, qg)
 
 
 def test_fused_dropout_row_is_skipped(fe):

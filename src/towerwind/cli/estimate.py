@@ -52,7 +52,6 @@ def register(app: typer.Typer) -> None:
         from towerwind.cli._common import dumps
         from towerwind.estimate.inverse_aero import AeroSurface
         from towerwind.estimate.pipeline import (
-            FUSED_METHODS,
             calibrate,
             estimate_record,
             model_calibration,
@@ -94,7 +93,7 @@ def register(app: typer.Typer) -> None:
             cal_source = f"calibration record {calibration_record}"
         elif tm is not None and not no_calibration:
             cal, cal_source = model_calibration(tm, t, wind_channel=wind_reference,
-                                                noise=noise, seed=seed + 1)
+                                                noise=noise, seed=seed + 1, surface=surf)
         if cal is not None:
             hint = (" (made anew on every run: `towerwind identify --turbine ...` stores it in "
                     "the model file)" if cal_source.startswith("made on") else "")
@@ -112,8 +111,7 @@ def register(app: typer.Typer) -> None:
         uncal = ()
         if cal is not None:
             # the same methods without the calibration, as the issue asks for both
-            uncal = tuple(dict.fromkeys("fused-ekf" if m in FUSED_METHODS else m
-                                        for m in methods))
+            uncal = tuple(dict.fromkeys(_uncalibrated(m) for m in methods))
             base = estimate_record(ds, turbine=t, model=tm, methods=uncal, surface=surf,
                                    noise=noise, seed=seed, measurement=measurement)
             for m in uncal:
@@ -124,8 +122,8 @@ def register(app: typer.Typer) -> None:
         write_record(est, out)
         if json_:
             res = score(est, ds, t_min=t_min)
-            without = {m: res.get(("fused-ekf" if m in FUSED_METHODS else m) + "-uncalibrated",
-                                  {}) for m in methods} if cal is not None else None
+            without = ({m: res.get(_uncalibrated(m) + "-uncalibrated", {}) for m in methods}
+                       if cal is not None else None)
             report = {"methods": {m: res.get(m, {}) for m in methods},
                       "without_calibration": without,
                       "calibration_source": cal_source,
@@ -139,6 +137,13 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"wrote {out}")
 
 
+def _uncalibrated(method: str) -> str:
+    """The method run for the without-calibration figures (the fused family: the plain filter)."""
+    from towerwind.estimate.pipeline import FUSED_METHODS
+
+    return "fused-ekf" if method in FUSED_METHODS else method
+
+
 def _print_table(res: dict, methods: tuple[str, ...], cal_source: str, t_min: float) -> None:
     """The metrics as a table, when the record has truth channels (else nothing)."""
     from rich.console import Console
@@ -146,7 +151,7 @@ def _print_table(res: dict, methods: tuple[str, ...], cal_source: str, t_min: fl
 
     rows = [(m, res.get(m, {})) for m in methods]
     rows += [(f"{m} (uncalibrated)", res[k]) for m in methods
-             if (k := ("fused-ekf" if m.startswith("fused") else m) + "-uncalibrated") in res]
+             if (k := _uncalibrated(m) + "-uncalibrated") in res]
     rows += [(f"baseline: {b}", res[b]) for b in ("rotor-ekf", "hub_anemometer") if b in res
              and b not in methods]
     rows = [(name, r) for name, r in rows if "wind_rmse_mps" in r

@@ -137,7 +137,8 @@ def store_calibration(model: Any, calibration: dict, *, record: str, turbine: st
 
 def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh",
                       from_source: bool = True, noise: dict[str, float] | None = None,
-                      seed: int = 1) -> tuple[Calibration | None, str]:
+                      seed: int = 1, surface: AeroSurface | None = None
+                      ) -> tuple[Calibration | None, str]:
     """The calibration that comes with a tower model, and where it came from.
 
     In this order:
@@ -161,6 +162,8 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
     noise, seed
         Sensor noise added to the identification record for step 2 (see
         :func:`calibrate`).
+    surface : AeroSurface, optional
+        BEM surface for step 2 (default: computed for the turbine).
 
     Returns
     -------
@@ -203,7 +206,7 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                cal = calibrate(AeroSurface.from_turbine(t), ds, turbine=t, model=tm,
+                cal = calibrate(surface or AeroSurface.from_turbine(t), ds, turbine=t, model=tm,
                                 wind_channel=wind_channel, noise=noise, seed=seed)
         except (InputDataError, ConfigurationError, ModelError) as exc:
             warnings.warn(f"no calibration from the identification record {src}: {exc}",
