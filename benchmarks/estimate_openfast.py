@@ -61,98 +61,44 @@ ORDER = ("fused-dyn/cal", "fused-ekf/cal", "fused-ekf/uncal", "rotor-ekf/cal", "
          "true_thrust/uncal", "true_thrust/cal", "welib-tnkf", "rosco-ekf")
 
 
-def _set_discon(text, key, value):
-    """Replace the value of ``key`` in a DISCON.IN text (value, then ``! key``)."""
-    import re
+def _peers(ds, keep, case, surf, turbine):
+    """Peer filters run on the same record when their packages import ({} otherwise).
 
-    new, n = re.subn(rf"^.*?(\s+! {re.escape(key)}\b)", lambda m: value + m.group(1), text,
-                     count=1, flags=re.M)
-    if n != 1:
-        raise KeyError(key)
-    return new
-
-
-def rosco_ekf(ds):
-    """ROSCO 2.10.6's compiled EKF (WE_Mode = 2) fed the record sample by sample.
-
-    Uses the ``rosco`` wheel's ``libdiscon.so`` through its Python
-    ``ControllerInterface`` and its shipped NREL-5MW ``DISCON.IN`` and
-    ``Cp_Ct_Cq.NREL5MW.txt`` (only these are changed: LoggingLevel 1, and open-loop
-    mode ``OL_Mode = 1`` with the record's pitch and generator torque as the open-loop
-    table). The open-loop table is needed because ROSCO's EKF takes its pitch and
-    torque inputs from the controller's OWN previous commands (``BlPitch = PitComAct``,
-    ``VS_LastGenTrqF``), not from the measurements in avrSWAP; open loop, ROSCO's PI
-    pitch would wind up and the EKF would see a wrong pitch (tried: 20-25 m/s at
-    14 m/s). The table is shifted by one sample so that the command returned at step
-    k is the record's value at k + 1, i.e. the EKF at step k + 1 sees the record's
-    pitch/torque at k + 1. Rotor speed, generator speed and the hub wind (for its
-    initialisation only) come from avrSWAP. The estimate ``WE_Vw`` is read from the
-    ``.RO.dbg`` file. Returns the wind (m/s) per sample, or raises ImportError.
+    ROSCO's compiled EKF (:func:`towerwind.estimate.peers.rosco_wind_estimate`; NREL 5MW
+    only: the wheel ships no WindPACT DISCON.IN) and welib's TN-KF
+    (:func:`towerwind.estimate.peers.welib_wind_estimate`, tower-top accelerometer with
+    0.08 m/s^2 noise, seed 0; for the 5 MW with ROSCO's shipped Cp_Ct_Cq.NREL5MW.txt as
+    its aerodynamic map, otherwise with towerwind's BEM surface).
     """
-    import os
-    import shutil
-    import tempfile
+    from towerwind.estimate.peers import (
+        PeerUnavailable,
+        find_openfast_deck,
+        rosco_performance_file,
+        rosco_wind_estimate,
+        welib_wind_estimate,
+    )
+    from towerwind.evaluate.metrics import thrust_metrics
 
-    import rosco
-    from rosco.toolbox.control_interface import ControllerInterface
-
-    ex = Path(rosco.__file__).resolve().parents[1] / "Examples" / "Test_Cases" / "NREL-5MW"
-    lib = Path(rosco.__file__).resolve().parent / "lib" / "libdiscon.so"
-    if not (ex / "DISCON.IN").exists() or not lib.exists():
-        raise ImportError(f"rosco wheel without {ex / 'DISCON.IN'} or {lib}")
-    t = ds["time"].values
-    dt = float(np.median(np.diff(t)))
-    pit = np.radians(ds["BldPitch1"].values)
-    om = channel_si(ds, "RotSpeed")
-    gs = channel_si(ds, "GenSpeed")
-    tq = channel_si(ds, "GenTq")
-    ws = channel_si(ds, "Wind1VelX")
-    cwd = os.getcwd()
-    tmp = tempfile.mkdtemp(prefix="rosco_")
-    try:
-        os.chdir(tmp)
-        shutil.copy(ex / "Cp_Ct_Cq.NREL5MW.txt", tmp)
-        txt = (ex / "DISCON.IN").read_text()
-        for k, v in (("LoggingLevel", "1"), ("OL_Mode", "1"), ("OL_Filename", '"ol.dat"'),
-                     ("Ind_Breakpoint", "1"), ("Ind_BldPitch", "2 2 2"), ("Ind_GenTq", "3")):
-            txt = _set_discon(txt, k, v)
-        Path("DISCON.IN").write_text(txt)
-        nxt = lambda a: np.r_[a[1:], a[-1]]  # noqa: E731
-        np.savetxt("ol.dat", np.column_stack([t, nxt(pit), nxt(tq)]),
-                   header="Time BldPitch GenTq\n(s) (rad) (N m)", comments="! ")
-        ci = ControllerInterface(str(lib), param_filename="DISCON.IN", DT=dt, sim_name="wse",
-                                 pitch=float(np.degrees(pit[0])))
-        for k in range(t.size):
-            ci.call_controller(dict(iStatus=1, t=t[k], dt=dt, bld_pitch=pit[k],
-                                    gen_torque=tq[k], gen_speed=gs[k], gen_eff=0.944,
-                                    rot_speed=om[k], Y_MeasErr=0.0, ws=ws[k],
-                                    Yaw_fromNorth=0.0))
-        ci.kill_discon()
-        lines = Path("wse.RO.dbg").read_text().splitlines()
-        names = lines[1].split()
-        data = np.loadtxt(lines[3:])
-    finally:
-        os.chdir(cwd)
-        shutil.rmtree(tmp, ignore_errors=True)
-    tt, U = data[:, 0], data[:, names.index("WE_Vw")]
-    return np.interp(t, tt, U)
-
-
-def _peers(ds, keep, case=""):
-    """Peer filters run on the same record when importable; {} otherwise.
-
-    ROSCO's compiled EKF (:func:`rosco_ekf`, NREL 5MW only: the wheel ships no
-    WindPACT DISCON.IN). welib's TN-KF is not run (docs/estimate.md says why).
-    """
     res = {}
+    Ut = channel_si(ds, "RtVAvgxh")
     if case.startswith("NREL5MW"):
         try:
-            U = rosco_ekf(ds)
-        except ImportError as e:
+            U = rosco_wind_estimate(ds)
+        except PeerUnavailable as e:
             print(f"rosco-ekf not run: {e}")
         else:
-            Ut = channel_si(ds, "RtVAvgxh")
             res["rosco-ekf"] = wind_metrics(U[keep], Ut[keep], 0.01)
+    try:
+        U, F, sps = welib_wind_estimate(ds, find_openfast_deck(DATA / case / f"{case}.outb"),
+                                        surf, turbine,
+                                        performance_file=rosco_performance_file(turbine))
+    except PeerUnavailable as e:
+        print(f"welib-tnkf not run: {e}")
+    else:
+        r = wind_metrics(U[keep], Ut[keep], 0.01)
+        r.update(thrust_metrics(F[keep], channel_si(ds, "RtAeroFxh")[keep]))
+        r["us_per_step"] = sps * 1e6
+        res["welib-tnkf"] = r
     return res
 
 
@@ -216,7 +162,7 @@ def main() -> None:
         for tag, k in (("uncal", 1.0), ("cal", cal["thrust_scale"])):
             U, _ = TableInverse(surf, thrust_scale=k).wind_speed(F, ds)
             res[f"true_thrust/{tag}"] = wind_metrics(U[keep], Ut[keep], 0.01)
-        res.update(_peers(ds, keep, case))
+        res.update(_peers(ds, keep, case, surf, t))
         res["calibration"] = {"thrust_scale": cal["thrust_scale"],
                               "torque_scale": cal["torque_scale"],
                               "dynamic_correction_fit_rmse":

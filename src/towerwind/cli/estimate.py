@@ -45,12 +45,28 @@ def register(app: typer.Typer) -> None:
             help="Channel of the calibration record with the reference rotor-effective wind "
                  "(m/s), e.g. a lidar's; without RtAeroFxh/RtAeroMxh the thrust and torque "
                  "scales come from the tower model's static gain and the drivetrain balance"),
+        baseline: list[str] = typer.Option(
+            None, "--baseline",
+            help="Peer estimator run side by side (repeatable): rosco (ROSCO's compiled "
+                 "EKF, WE_Mode 2; needs the rosco package) | welib (welib's tower-nacelle "
+                 "Kalman filter with the accelerometer NcIMUTAxs + --noise-accel; needs "
+                 "welib and the record's OpenFAST deck: --turbine X.fst, or an .fst next to "
+                 "the record or in its input_deck/)"),
+        deck: Path = typer.Option(
+            None, "--deck",
+            help="OpenFAST .fst of the record for --baseline welib (default: --turbine when "
+                 "it is an .fst, else one next to the record or in its input_deck/)"),
+        rosco_discon: Path = typer.Option(
+            None, "--rosco-discon",
+            help="ROSCO DISCON.IN of the turbine for --baseline rosco (default: the rosco "
+                 "package's NREL-5MW one)"),
         out: Path = typer.Option(..., "--out", help="Output .nc or .parquet"),
         json_: bool = typer.Option(False, "--json", help="Print metrics as JSON"),
     ) -> None:
         """Estimate thrust and rotor-effective wind; score against truth channels if present."""
         from towerwind.cli._common import dumps
         from towerwind.estimate.inverse_aero import AeroSurface
+        from towerwind.estimate.peers import PEERS
         from towerwind.estimate.pipeline import (
             calibrate,
             estimate_record,
@@ -62,7 +78,11 @@ def register(app: typer.Typer) -> None:
         from towerwind.io import read_record, write_record
         from towerwind.turbine import load_turbine
 
+        bad = [b for b in (baseline or []) if b not in PEERS]
+        if bad:
+            raise ConfigurationError(f"--baseline {bad[0]!r}: choose from {', '.join(PEERS)}")
         ds = read_record(data)
+        ds_full = ds
         t = load_turbine(turbine)
         tm = TowerModel.load(model) if model is not None else None
         if tm is not None:
@@ -119,22 +139,62 @@ def register(app: typer.Typer) -> None:
                     if f"{q}_{m}_est" in base:
                         est[f"{q}_{m}-uncalibrated_est"] = base[f"{q}_{m}_est"]
         est.attrs["calibration_source"] = cal_source
+        for b in dict.fromkeys(baseline or []):
+            _run_peer(b, est, ds_full, data, deck or turbine, t, surf, rosco_discon, noise_accel,
+                      seed)
         write_record(est, out)
         if json_:
             res = score(est, ds, t_min=t_min)
             without = ({m: res.get(_uncalibrated(m) + "-uncalibrated", {}) for m in methods}
                        if cal is not None else None)
+            baselines = {"hub_anemometer": res.get("hub_anemometer", {}),
+                         "rotor-ekf": res.get("rotor-ekf", {})}
+            baselines.update({b: res.get(b, {}) for b in dict.fromkeys(baseline or [])})
             report = {"methods": {m: res.get(m, {}) for m in methods},
                       "without_calibration": without,
                       "calibration_source": cal_source,
-                      "baselines": {"hub_anemometer": res.get("hub_anemometer", {}),
-                                    "rotor-ekf": res.get("rotor-ekf", {})},
+                      "baselines": baselines,
                       "calibration": dict(cal) if cal else None, "out": str(out)}
             typer.echo(dumps(report))
         else:
             res = score(est, ds, t_min=t_min)
-            _print_table(res, methods, cal_source, t_min)
+            _print_table(res, methods, cal_source, t_min, tuple(baseline or ()))
             typer.echo(f"wrote {out}")
+
+
+def _run_peer(name, est, ds_full, data, deck, turbine, surf, rosco_discon, noise_accel,
+              seed) -> None:
+    """Run a peer on the full-rate record; its estimates go into ``est`` at est's times."""
+    import time
+
+    import numpy as np
+    import typer
+
+    from towerwind.estimate import peers
+    from towerwind.exceptions import ConfigurationError
+
+    typer.secho(f"baseline {name}: running ...", err=True)
+    t0 = time.perf_counter()
+    try:
+        if name == "rosco":
+            U = peers.rosco_wind_estimate(ds_full, discon=rosco_discon)
+            F = None
+        else:
+            fst = peers.find_openfast_deck(data, deck)
+            U, F, _ = peers.welib_wind_estimate(
+                ds_full, fst, surf, turbine, accel_noise=noise_accel, seed=seed,
+                performance_file=peers.rosco_performance_file(turbine))
+    except peers.PeerUnavailable as e:
+        raise ConfigurationError(f"--baseline {name}: {e}") from e
+    el = time.perf_counter() - t0
+    tf = ds_full["time"].values
+    te = est["time"].values
+    est[f"RtVAvgxh_{name}_est"] = ("time", np.interp(te, tf, U),
+                                   {"units": "m/s", "long_name": f"{name} wind estimate"})
+    if F is not None:
+        est[f"RtAeroFxh_{name}_est"] = ("time", np.interp(te, tf, F),
+                                        {"units": "N", "long_name": f"{name} thrust estimate"})
+    est.attrs[f"samples_per_second_{name}"] = tf.size / el
 
 
 def _uncalibrated(method: str) -> str:
@@ -144,7 +204,8 @@ def _uncalibrated(method: str) -> str:
     return "fused-ekf" if method in FUSED_METHODS else method
 
 
-def _print_table(res: dict, methods: tuple[str, ...], cal_source: str, t_min: float) -> None:
+def _print_table(res: dict, methods: tuple[str, ...], cal_source: str, t_min: float,
+                 peers: tuple[str, ...] = ()) -> None:
     """The metrics as a table, when the record has truth channels (else nothing)."""
     from rich.console import Console
     from rich.table import Table
@@ -152,8 +213,9 @@ def _print_table(res: dict, methods: tuple[str, ...], cal_source: str, t_min: fl
     rows = [(m, res.get(m, {})) for m in methods]
     rows += [(f"{m} (uncalibrated)", res[k]) for m in methods
              if (k := _uncalibrated(m) + "-uncalibrated") in res]
-    rows += [(f"baseline: {b}", res[b]) for b in ("rotor-ekf", "hub_anemometer") if b in res
-             and b not in methods]
+    rows += [(f"baseline: {b}", res[b]) for b in ("rotor-ekf", "hub_anemometer",
+                                                  *dict.fromkeys(peers))
+             if b in res and b not in methods]
     rows = [(name, r) for name, r in rows if "wind_rmse_mps" in r
             or "thrust_mean_abs_error_percent" in r]
     if not rows:

@@ -1,0 +1,388 @@
+"""Public peer estimators run side by side on the same record (optional packages).
+
+* :func:`rosco_wind_estimate`: ROSCO's own compiled extended Kalman filter
+  (``WE_Mode = 2``), through the ``rosco`` wheel's ``libdiscon`` and its Python
+  ``ControllerInterface`` (``pip install rosco``).
+* :func:`welib_wind_estimate`: welib's tower-nacelle Kalman filter
+  (``welib.kalman.TN``, Branlard et al. 2020: tower-top acceleration + rotor), run
+  through welib's own API with its published settings. welib 4.2.0 is not on the
+  registry and the 4.2.1 sdist lacks its ``requirements.txt``: download it
+  (``pip download welib==4.2.1 --no-deps --no-binary :all:``), unpack, add a
+  ``requirements.txt`` listing numpy, scipy, pandas, matplotlib, sympy and chardet,
+  and ``pip install`` the folder (it reports version 4.2.0).
+
+Neither is imported by towerwind itself: both raise :class:`PeerUnavailable` (an
+``ImportError``) naming what is missing. They read OpenFAST channels (units as in
+``.outb`` files) and return the wind per sample of the record (m/s). Peers' code is
+called, never copied.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import re
+import shutil
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from towerwind.exceptions import InputDataError
+
+__all__ = ["PEERS", "PeerUnavailable", "WELIB_SIGMA_MEASUREMENT", "WELIB_SIGMA_STATE",
+           "find_openfast_deck", "rosco_performance_file", "rosco_wind_estimate",
+           "welib_inputs", "welib_wind_estimate"]
+
+#: Peer names as the CLI's ``--baseline`` takes them.
+PEERS = ("rosco", "welib")
+
+
+class PeerUnavailable(ImportError):
+    """A peer estimator cannot run here (package, shared library or input deck missing)."""
+
+
+#: welib's TN-KF process standard deviations (its NREL 5MW example scripts; SI, rad).
+WELIB_SIGMA_STATE = {"ut1": 1.0, "psi": 0.1, "ut1dot": 0.1, "omega": 0.1, "Thrust": 1e6,
+                     "Qaero": 8e6, "Qgen": 1e6, "WS": 1.0}
+#: ... and measurement standard deviations: tower-top accelerometer 0.08 m/s^2 (the
+#: issue's realistic sensor), rotor speed 0.05 rad/s, generator torque 1 MN m, pitch.
+WELIB_SIGMA_MEASUREMENT = {"TTacc": 0.08, "omega": 0.05, "Qgen": 1e6, "pitch": 2.0}
+
+
+def _require(ds: xr.Dataset, channels: tuple[str, ...], who: str) -> None:
+    missing = [c for c in channels if c not in ds]
+    if missing:
+        raise InputDataError(f"{who} needs channel(s) {missing} "
+                             f"({ds.attrs.get('source', 'record')})")
+
+
+def _dt(ds: xr.Dataset) -> float:
+    t = ds["time"].values
+    d = np.diff(t)
+    if d.size == 0 or not np.allclose(d, d[0], rtol=1e-6, atol=1e-9):
+        raise InputDataError("peer estimators need a uniformly sampled record")
+    return float(d[0])
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence stdout at the file-descriptor level: ROSCO's Fortran library prints its
+    banner and warnings there, which would corrupt a ``--json`` report on stdout."""
+    import sys
+
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # e.g. a captured stream without an fd
+        fd = None
+    if fd is None:
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+        return
+    saved = os.dup(fd)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, fd)
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+        os.close(null)
+
+
+# --------------------------------------------------------------------------- ROSCO
+def _set_discon(text: str, key: str, value: str) -> str:
+    """Replace the value of ``key`` in a DISCON.IN text (``value  ! key ...`` lines)."""
+    new, n = re.subn(rf"^.*?(\s+! {re.escape(key)}\b)", lambda m: value + m.group(1), text,
+                     count=1, flags=re.M)
+    if n != 1:
+        raise InputDataError(f"DISCON.IN has no '{key}' entry")
+    return new
+
+
+def _rosco_files(discon: str | Path | None) -> tuple[Path, Path, Path]:
+    """(libdiscon, DISCON.IN, performance file) of the rosco wheel or a given DISCON.IN."""
+    try:
+        import rosco
+        from rosco.toolbox.control_interface import ControllerInterface  # noqa: F401
+    except Exception as e:  # any failure to import means "not available"
+        raise PeerUnavailable(f"ROSCO's EKF needs the rosco package (pip install rosco): {e}"
+                              ) from e
+    root = Path(rosco.__file__).resolve().parent
+    lib = next(iter(sorted((root / "lib").glob("libdiscon*"))), None)
+    if lib is None:
+        raise PeerUnavailable(f"the rosco package has no compiled libdiscon in {root / 'lib'}")
+    if discon is None:
+        discon = root.parent / "Examples" / "Test_Cases" / "NREL-5MW" / "DISCON.IN"
+        if not discon.exists():
+            raise PeerUnavailable(f"the rosco package ships no NREL-5MW DISCON.IN ({discon})")
+    discon = Path(discon)
+    if not discon.exists():
+        raise PeerUnavailable(f"no DISCON.IN at {discon}")
+    m = re.search(r'^\s*"?([^"\s]+)"?\s+! PerfFileName', discon.read_text(), flags=re.M)
+    if m is None:
+        raise InputDataError(f"{discon}: no PerfFileName entry (not a ROSCO DISCON.IN?)")
+    perf = (discon.parent / m.group(1)).resolve()
+    if not perf.exists():
+        raise PeerUnavailable(f"{discon}: its performance file {perf} does not exist")
+    return lib, discon, perf
+
+
+def rosco_wind_estimate(ds: xr.Dataset, *, discon: str | Path | None = None,
+                        generator_efficiency: float = 0.944) -> np.ndarray:
+    """ROSCO's compiled EKF (``WE_Mode = 2``) fed the record sample by sample.
+
+    Uses the ``rosco`` wheel's ``libdiscon`` through its ``ControllerInterface`` and a
+    ROSCO ``DISCON.IN`` (default: the wheel's NREL-5MW one and its
+    ``Cp_Ct_Cq.NREL5MW.txt``). Only these entries are changed: ``LoggingLevel 1`` and
+    open-loop mode (``OL_Mode 1``) with the record's pitch and generator torque as the
+    open-loop table. Open loop is needed because ROSCO's EKF takes its pitch and torque
+    inputs from the controller's OWN previous commands, not from the measurements: with
+    closed-loop commands its PI pitch would wind up and the EKF would see a wrong pitch.
+    The table is shifted by one sample, so that the EKF at step k sees the record's
+    pitch and torque at k. Rotor and generator speed (and the hub wind, used by ROSCO
+    only for its initialisation) come from the record. The estimate ``WE_Vw`` is read
+    from ROSCO's ``.RO.dbg`` output.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Record with ``BldPitch1`` (deg), ``RotSpeed`` (rpm), ``GenSpeed`` (rpm),
+        ``GenTq`` (kN m) and ``Wind1VelX`` (m/s), uniform time (s).
+    discon : path, optional
+        A ROSCO ``DISCON.IN`` of the turbine (its ``PerfFileName`` relative to it).
+    generator_efficiency : float (-)
+
+    Returns
+    -------
+    ndarray (m/s)
+        ROSCO's wind estimate at the record's times.
+
+    Raises
+    ------
+    PeerUnavailable
+        rosco not installed, or no DISCON.IN for the turbine.
+    InputDataError
+        Missing channels or a non-uniform record.
+    """
+    from towerwind.io import channel_si
+
+    _require(ds, ("BldPitch1", "RotSpeed", "GenSpeed", "GenTq", "Wind1VelX"), "ROSCO's EKF")
+    lib, discon, perf = _rosco_files(discon)
+    from rosco.toolbox.control_interface import ControllerInterface
+
+    t = ds["time"].values
+    dt = _dt(ds)
+    pit = channel_si(ds, "BldPitch1")
+    om = channel_si(ds, "RotSpeed")
+    gs = channel_si(ds, "GenSpeed")
+    tq = channel_si(ds, "GenTq")
+    ws = channel_si(ds, "Wind1VelX")
+    tmp = Path(tempfile.mkdtemp(prefix="towerwind_rosco_"))
+    cwd = Path.cwd()
+    try:
+        txt = discon.read_text()
+        for k, v in (("LoggingLevel", "1"), ("OL_Mode", "1"), ("OL_Filename", '"ol.dat"'),
+                     ("Ind_Breakpoint", "1"), ("Ind_BldPitch", "2 2 2"), ("Ind_GenTq", "3"),
+                     ("PerfFileName", f'"{perf}"')):
+            txt = _set_discon(txt, k, v)
+        (tmp / "DISCON.IN").write_text(txt)
+        nxt = lambda a: np.r_[a[1:], a[-1]]  # noqa: E731
+        np.savetxt(tmp / "ol.dat", np.column_stack([t, nxt(pit), nxt(tq)]),
+                   header="Time BldPitch GenTq\n(s) (rad) (N m)", comments="! ")
+        # ROSCO writes its outputs and reads OL_Filename relative to the working folder
+        os.chdir(tmp)
+        with _quiet_stdout():
+            ci = ControllerInterface(str(lib), param_filename="DISCON.IN", DT=dt,
+                                     sim_name="wse", pitch=float(np.degrees(pit[0])))
+            for k in range(t.size):
+                ci.call_controller(dict(iStatus=1, t=t[k], dt=dt, bld_pitch=pit[k],
+                                        gen_torque=tq[k], gen_speed=gs[k],
+                                        gen_eff=generator_efficiency, rot_speed=om[k],
+                                        Y_MeasErr=0.0, ws=ws[k], Yaw_fromNorth=0.0))
+            ci.kill_discon()
+        lines = (tmp / "wse.RO.dbg").read_text().splitlines()
+        names = lines[1].split()
+        data = np.loadtxt(lines[3:])
+    finally:
+        os.chdir(cwd)
+        shutil.rmtree(tmp, ignore_errors=True)
+    return np.interp(t, data[:, 0], data[:, names.index("WE_Vw")])
+
+
+def rosco_performance_file(turbine: Any) -> Path | None:
+    """ROSCO's shipped ``Cp_Ct_Cq.NREL5MW.txt`` for the NREL 5MW (None otherwise, or
+    without the rosco package): the aerodynamic map a welib user of that turbine takes."""
+    name = str(getattr(turbine, "name", turbine)).lower().replace("_", "-")
+    if "5mw" not in name.replace("-", "") or "nrel" not in name:
+        return None
+    try:
+        import rosco
+    except Exception:  # any failure to import means "not available"
+        return None
+    p = (Path(rosco.__file__).resolve().parents[1] / "Examples" / "Test_Cases" / "NREL-5MW"
+         / "Cp_Ct_Cq.NREL5MW.txt")
+    return p if p.exists() else None
+
+
+# --------------------------------------------------------------------------- welib
+def find_openfast_deck(record_path: str | Path | None, turbine: Any = None) -> Path | None:
+    """The OpenFAST ``.fst`` of a record: the turbine given as an ``.fst``, else one in
+    the record's folder or its ``input_deck/`` (the shared OpenFAST layout)."""
+    if turbine is not None and str(turbine).lower().endswith(".fst") and Path(turbine).exists():
+        return Path(turbine)
+    if record_path is None:
+        return None
+    p = Path(record_path)
+    for folder in (p.parent, p.parent / "input_deck"):
+        same = folder / f"{p.stem}.fst"
+        if same.exists():
+            return same
+        found = sorted(folder.glob("*.fst"))
+        if len(found) == 1:
+            return found[0]
+    return None
+
+
+def _operating_table(surface: Any, turbine: Any) -> np.ndarray:
+    """Steady operating curve (U m/s, pitch deg, rpm, aero torque N m) from the BEM surface.
+
+    Region 2 at the C_P-optimal tip-speed ratio (pitch 0) up to the rated rotor speed,
+    region 3 at the pitch giving the rated power. welib uses it only below 40 % of the
+    rated rotor speed (its start-up guess).
+    """
+    c = turbine.controller
+    om_r = c.rated_rotor_speed_rpm * np.pi / 30
+    lam = np.linspace(3.0, 12.0, 181)
+    lam_opt = lam[np.argmax(surface.torque_coefficient(lam, 0.0) * lam)]
+    bs = np.linspace(0.0, 30.0, 1201)
+    rows = []
+    for U in np.arange(3.0, 25.01, 0.5):
+        om = min(lam_opt * U / surface.tip_radius, om_r)
+        pitch = 0.0
+        if float(surface.torque(U, om, 0.0)) * om > c.rated_power:
+            P = surface.torque(np.full(bs.size, U), om, bs) * om
+            pitch = float(bs[np.argmin(np.abs(P - c.rated_power))])
+        rows.append((U, pitch, om * 30 / np.pi, float(surface.torque(U, om, pitch))))
+    return np.asarray(rows)
+
+
+def welib_inputs(ds: xr.Dataset, folder: str | Path, surface: Any, turbine: Any, *,
+                 accel_noise: float = 0.08, seed: int = 0,
+                 performance_file: str | Path | None = None) -> tuple[Path, Path]:
+    """Write welib's TN-KF inputs; returns (basename of the tables, measurement file).
+
+    * ``<base>_CPCTCQ.txt``: the aerodynamic map in ROSCO's format, ``performance_file``
+      when given (e.g. ROSCO's shipped ``Cp_Ct_Cq.NREL5MW.txt``), else the BEM surface
+      of ``turbine``;
+    * ``<base>_Oper.csv``: a steady operating table (:func:`_operating_table`);
+    * ``meas.csv``: the record's channels (OpenFAST names and units) plus what welib
+      reads but the records lack: ``NcIMUTVxs`` from the deflection rate (used for its
+      initial state only) and ``NcIMUTAxs`` with ``accel_noise`` (m/s^2 RMS) of seeded
+      sensor noise added; ``BldPitch1`` is written in RADIANS because welib's data path
+      converts it from degrees twice.
+    """
+    import pandas as pd
+
+    from towerwind.aero import coefficient_surface, write_rosco_cp_ct_cq
+    from towerwind.io import channel_si
+
+    _require(ds, ("TTDspFA", "NcIMUTAxs", "RotSpeed", "GenTq", "BldPitch1", "Azimuth"),
+             "welib's TN-KF")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    base = folder / "wt"
+    if performance_file is not None:
+        shutil.copy(performance_file, f"{base}_CPCTCQ.txt")
+    else:
+        write_rosco_cp_ct_cq(coefficient_surface(turbine, surface.tsr, surface.pitch_deg),
+                             f"{base}_CPCTCQ.txt", allow_unconverged=True)
+    pd.DataFrame(_operating_table(surface, turbine),
+                 columns=["WS_[m/s]", "Pitch_[deg]", "RotSpeed_[rpm]", "RtAeroMxh_[N-m]"]
+                 ).to_csv(f"{base}_Oper.csv", index=False)
+    rng = np.random.default_rng(seed)
+    t = ds["time"].values
+    cols: dict[str, np.ndarray] = {"Time_[s]": t}
+    for ch in ds.data_vars:
+        if ds[ch].dims == ("time",):
+            cols[f"{ch}_[{ds[ch].attrs.get('units', '-')}]"] = ds[ch].values
+    cols["NcIMUTVxs_[m/s]"] = np.gradient(channel_si(ds, "TTDspFA"), t)
+    cols["NcIMUTAxs_[m/s^2]"] = channel_si(ds, "NcIMUTAxs") + rng.normal(0.0, accel_noise,
+                                                                        t.size)
+    cols["BldPitch1_[deg]"] = channel_si(ds, "BldPitch1")  # radians, see above
+    for ch, unit in (("RotTorq", "kN-m"), ("RotThrust", "kN"), ("GenSpeed", "rpm")):
+        if f"{ch}_[{unit}]" not in cols:  # read (not used) by welib's loader
+            cols[f"{ch}_[{unit}]"] = np.zeros(t.size)
+    meas = folder / "meas.csv"
+    pd.DataFrame(cols).to_csv(meas, index=False)
+    return base, meas
+
+
+def welib_wind_estimate(ds: xr.Dataset, fst: str | Path, surface: Any, turbine: Any, *,
+                        accel_noise: float = 0.08, seed: int = 0,
+                        performance_file: str | Path | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, float]:
+    """welib's tower-nacelle Kalman filter over a record.
+
+    Calls welib's ``KalmanFilterTN`` (the OpenFAST deck ``fst`` gives its one-mode
+    tower-nacelle-shaft model) with ``loadMeasurements``, ``prepareTimeStepping``,
+    ``prepareMeasurements`` and ``timeLoop``, and the published sigmas
+    (:data:`WELIB_SIGMA_STATE`, :data:`WELIB_SIGMA_MEASUREMENT`). As in welib's
+    examples it starts from the record's true states (``initFromClean``), so score
+    after the start-up. Inputs: :func:`welib_inputs`.
+
+    Returns
+    -------
+    wind : ndarray (m/s)
+        welib's ``WS`` state.
+    thrust : ndarray (N)
+        welib's tabulated thrust at that wind (its own ``Thrust`` state holds the
+        tower generalized force).
+    seconds_per_step : float (s)
+        Wall time of welib's time loop per sample.
+
+    Raises
+    ------
+    PeerUnavailable
+        welib not importable or no deck.
+    """
+    try:
+        # welib prints at import and its CSV reader warns (pandas deprecations)
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            from welib.kalman.TN import KalmanFilterTN
+    except Exception as e:  # any failure to import means "not available"
+        raise PeerUnavailable(f"welib's TN-KF needs welib (see towerwind.estimate.peers): {e}"
+                              ) from e
+    if fst is None or not Path(fst).exists():
+        raise PeerUnavailable(f"welib's TN-KF needs the record's OpenFAST deck (.fst), got "
+                              f"{fst!r}")
+    tmp = Path(tempfile.mkdtemp(prefix="towerwind_welib_"))
+    try:
+        base, meas = welib_inputs(ds, tmp, surface, turbine, accel_noise=accel_noise,
+                                  seed=seed, performance_file=performance_file)
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            kf = KalmanFilterTN(str(fst), str(base), bThrustInStates=True, nShapes_twr=1)
+            kf.loadMeasurements(str(meas))
+            kf.sigX = dict(WELIB_SIGMA_STATE)
+            kf.sigY = dict(WELIB_SIGMA_MEASUREMENT)
+            kf.prepareTimeStepping()
+            kf.prepareMeasurements(NoiseRFactor=0)
+            t0 = time.perf_counter()
+            kf.timeLoop()
+            el = time.perf_counter() - t0
+        U = np.asarray(kf.X_hat["WS"].values, float)
+        om = np.asarray(kf.X_hat["omega"].values, float)
+        pit_deg = np.degrees(np.asarray(kf.Y["pitch"].values, float))
+        F = np.asarray(kf.wse.Thrust(U, pit_deg, om), float)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return U, F, el / max(U.size - 1, 1)
