@@ -130,3 +130,42 @@ def test_dynamic_correction_improves_on_the_uncorrected_filter(setup):
     qg = channel_si(ds, "GenTq")
     online = np.array([best.step(Y[k, 0], rpm[k], pit[k], qg[k]) for k in range(3000)])
     np.testing.assert_allclose(online, r1["RtVAvgxh_fused_est"].values[:3000], atol=1e-6)
+
+
+#: welib's TN-KF run on NREL5MW_U14_PRBS_s1403 by towerwind.estimate.peers (docs/estimate.md:
+#: its published settings, accelerometer 0.08 m/s^2): RMSE 0.596 m/s
+WELIB_S1403_RMSE = 0.596
+
+
+def test_pitch_perturbation_switches_off_the_pitch_terms(setup, openfast_dir):
+    """Calibrated on normal operation (s1401), scored on the PRBS record s1403: the
+    correction's pitch terms stand for the controller's response to the wind there, so
+    they are switched off while the pitch moves far more than on the calibration record;
+    the pitch-free set fitted on the same record keeps most of the gain."""
+    import warnings
+
+    from towerwind.estimate.correction import CalibrationRangeWarning
+    from towerwind.io import read_record
+    from towerwind.sysid import identify_tower
+
+    s = setup
+    cal = read_record(openfast_dir / "NREL5MW_U14_TIB_s1401" / "NREL5MW_U14_TIB_s1401.outb")
+    model = identify_tower(cal, output="TTDspFA", decimate=1, turbine="nrel-5mw")
+    best = FusedEstimator(model, s["turbine"], surface=s["surface"]).calibrate(
+        cal, dynamic=True, noise={"TTDspFA": 1e-3}, seed=1)
+    assert best.correction.switch_threshold_deg() < 0.1
+    ds = s["train"]
+    Y = add_sensor_noise(ds, ["TTDspFA"], seed=0, noise={"TTDspFA": 1e-3})
+    with pytest.warns(CalibrationRangeWarning, match="switched off"):
+        out = best.run(ds, measurements=Y)
+    plain = FusedEstimator(model, s["turbine"], surface=s["surface"],
+                           thrust_scale=best.thrust_scale, torque_scale=best.torque_scale)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationRangeWarning)
+        ref = plain.run(ds, measurements=Y)
+    U_true, keep = _truth(ds, "RtVAvgxh")
+    m = wind_metrics(out["RtVAvgxh_fused_est"].values[keep], U_true, 0.01)
+    r = wind_metrics(ref["RtVAvgxh_fused_est"].values[keep], U_true, 0.01)
+    assert m["wind_rmse_mps"] < WELIB_S1403_RMSE, m
+    assert m["wind_rmse_mps"] < r["wind_rmse_mps"] - 0.05, (m, r)
+    assert m["wind_lag_s"] < r["wind_lag_s"] - 0.1, (m, r)

@@ -155,3 +155,73 @@ def test_pitch_activity_separates_a_random_binary_perturbation_from_control():
     assert 0.33 < a_prbs < 0.45, a_prbs
     assert a_ctrl < 0.01, a_ctrl
     assert np.isnan(pitch_activity_deg(np.radians(control[:10]), dt))
+
+
+def _pitch_case(T=60000, dt=0.01, seed=5):
+    """Wind-like estimate, rotor speed and a controller pitch that follows the wind."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(T) * dt
+    wind = 14 + np.cumsum(rng.normal(size=T)) * 0.01
+    wind -= np.convolve(wind - 14, np.ones(3000) / 3000, mode="same")
+    pitch = np.radians(8 + 2.0 * (wind - 14))
+    om = 1.27 + 0.01 * (wind - 14) + np.cumsum(rng.normal(size=T)) * 1e-4
+    return t, wind, om, pitch
+
+
+def test_pitch_free_set_and_the_online_switch():
+    """Fitted on normal operation, the pitch terms stand in for the wind; a random binary
+    pitch perturbation switches to the pitch-free set fitted on the same record, with
+    hysteresis, and back when it stops. Online step and whole-record predict agree."""
+    from towerwind.estimate.correction import PITCH_ACTIVITY_MIN_DEG, pitch_activity_deg
+
+    dt = 0.01
+    t, wind, om, pitch = _pitch_case()
+    base = wind - 0.3 * np.gradient(wind, dt)  # a lagging estimate
+    X = np.column_stack([base, om, pitch])
+    dc = DynamicCorrection().fit(base, X, wind, dt)
+    ref = pitch_activity_deg(pitch, dt)
+    assert dc.pitch_activity_deg_ == pytest.approx(ref)
+    assert dc.switch_threshold_deg() == pytest.approx(max(5 * ref, PITCH_ACTIVITY_MIN_DEG))
+    # the pitch-free set: least squares without the pitch columns
+    lags = dc.lags_
+    Z = DynamicCorrection.increments(X, lags)
+    keep = np.ones(Z.shape[1], bool)
+    keep[2 * lags.size:] = False
+    Zs = Z[:, keep]
+    G = Zs.T @ Zs
+    G += dc.ridge * np.trace(G) / G.shape[0] * np.eye(G.shape[0])  # the documented ridge
+    c = np.linalg.solve(G, Zs.T @ (wind - base))
+    np.testing.assert_allclose(dc.coef_without_pitch_[:2].ravel(), c, rtol=1e-6, atol=1e-9)
+    assert np.all(dc.coef_without_pitch_[2] == 0.0)
+    # a record: normal 0-200 s, +-0.5 deg random binary perturbation 200-400 s, normal again
+    rng = np.random.default_rng(9)
+    prbs = 0.5 * np.repeat(rng.choice([-1.0, 1.0], t.size // 20), 20)
+    on = (t >= 200) & (t < 400)
+    Xp = X.copy()
+    Xp[on, 2] += np.radians(prbs[on])
+    out = dc.predict(base, Xp)
+    full = _twin(base, Xp, lags, dc.coef_)
+    free = _twin(base, Xp, lags, dc.coef_without_pitch_)
+    np.testing.assert_allclose(out[t < 200], full[t < 200], atol=1e-12)
+    late = (t > 260) & (t < 400)  # the running activity (20 s) has risen past the threshold
+    np.testing.assert_allclose(out[late], free[late], atol=1e-12)
+    back = t > 480  # and has decayed below half of it
+    np.testing.assert_allclose(out[back], full[back], atol=1e-12)
+    dc.reset()
+    online = np.array([dc.step(base[k], Xp[k]) for k in range(t.size)])
+    np.testing.assert_allclose(online, out, atol=1e-12)
+    # the pitch-free set survives the model file
+    d = DynamicCorrection.from_dict(dc.to_dict())
+    np.testing.assert_allclose(d.predict(base, Xp), out, atol=1e-12)
+    bad = dc.to_dict()
+    bad["coef_without_pitch"] = [[0.0]]
+    with pytest.raises(InputDataError, match="coef_without_pitch"):
+        DynamicCorrection.from_dict(bad)
+
+
+def test_no_switch_without_a_pitch_input():
+    base, X = _signals()
+    dc = DynamicCorrection(inputs=("a", "b", "c")).fit(base, X, base + X[:, 0], 0.01)
+    assert dc.coef_without_pitch_ is None and dc.switch_threshold_deg() is None
+    np.testing.assert_allclose(dc.predict(base, X), _twin(base, X, dc.lags_, dc.coef_),
+                               atol=1e-12)

@@ -1016,13 +1016,20 @@ def fused_run(const, work, om, Y, pit, qgen, U_out, F_out, flag_out):
 # ---------------------------------------------------------------------------
 #
 # y_k = base_k + sum_i sum_j c[i, j] (x_i[k] - x_i[k - L_j])
-# const: [m, nt, L (nt), c (m*nt)]; work: [pos, filled, ring (m * (Lmax + 1))]
+# const: [m, nt, L (nt), c (m*nt)] and optionally the pitch-activity switch
+#   [c_alt (m*nt), ip, K, b (K+1), a_1..a_K, alpha, on^2, off^2]: c_alt (the correction
+#   fitted without the pitch terms) is used while the mean square of input ip, high-passed
+#   (causal order-K filter b/a, K <= SWITCH_MAX_ORDER) and averaged exponentially
+#   (alpha), is above on^2, until it falls below off^2 (hysteresis).
+# work: [pos, filled, ring (m * (Lmax + 1)), z (SWITCH_MAX_ORDER), ms, active]
 # Before a signal has Lmax samples of history the missing past is the first sample.
+
+SWITCH_MAX_ORDER = 4
 
 
 @njit(cache=True)
 def correction_sizes(m, lags_max):
-    return 2 + m * (lags_max + 1)
+    return 2 + m * (lags_max + 1) + SWITCH_MAX_ORDER + 2
 
 
 @njit(cache=True)
@@ -1035,15 +1042,51 @@ def correction_step(const, work, base, x):
             lmax = int(const[2 + j])
     H = lmax + 1
     pos = int(work[0])
+    oc = 2 + nt
+    ot = oc + m * nt  # c_alt, then the switch settings (if any)
+    sw = 2 + m * H  # switch state in work: z, ms, active
+    switch = const.shape[0] > ot
+    if switch:
+        o = ot + m * nt
+        ip = int(const[o])
+        K = int(const[o + 1])
+        ob = o + 2  # b_0 .. b_K
+        oa = ob + K  # a_j at oa + j (j = 1..K)
+        og = oa + K + 1  # alpha, on^2, off^2
+        ims = sw + SWITCH_MAX_ORDER
     if work[1] == 0.0:  # first sample: fill the history with it
         for i in range(m):
             for q in range(H):
                 work[2 + i * H + q] = x[i]
+        if switch:
+            # high-pass at rest for a constant input (zero output): z_i = sum_{j>=i} b_j x
+            xp = x[ip] if math.isfinite(x[ip]) else 0.0
+            for i in range(K):
+                acc = 0.0
+                for j in range(i + 1, K + 1):
+                    acc += const[ob + j]
+                work[sw + i] = acc * xp
+            work[ims] = 0.0
+            work[ims + 1] = 0.0
         work[1] = 1.0
+    if switch:
+        xp = x[ip]
+        if math.isfinite(xp):  # transposed direct form II
+            yv = const[ob] * xp + work[sw]
+            for i in range(K - 1):
+                work[sw + i] = (const[ob + i + 1] * xp - const[oa + i + 1] * yv
+                                + work[sw + i + 1])
+            work[sw + K - 1] = const[ob + K] * xp - const[oa + K] * yv
+            work[ims] += const[og] * (yv * yv - work[ims])
+        if work[ims] > const[og + 1]:
+            work[ims + 1] = 1.0
+        elif work[ims] < const[og + 2]:
+            work[ims + 1] = 0.0
+        if work[ims + 1] != 0.0:
+            oc = ot
     for i in range(m):
         work[2 + i * H + pos] = x[i]
     out = base
-    oc = 2 + nt
     for i in range(m):
         xi = x[i]
         if not math.isfinite(xi):

@@ -37,28 +37,49 @@ __all__ = ["DEFAULT_CORRECTION_INPUTS", "DEFAULT_CORRECTION_LAGS_S", "Calibratio
 #: turbulence (a few 0.01 deg rms on the shared records), where a random-binary pitch
 #: perturbation puts most of its power (about 0.4 deg rms).
 PITCH_ACTIVITY_HZ = 1.0
-#: A record with this many times the calibration record's pitch activity gets a warning.
+#: A record with this many times the calibration record's pitch activity (and at least
+#: PITCH_ACTIVITY_MIN_DEG) gets a warning, and the correction's pitch terms are switched
+#: off while it lasts (the pitch-free set fitted on the same record takes over).
 PITCH_ACTIVITY_RATIO = 5.0
+PITCH_ACTIVITY_MIN_DEG = 0.05
+#: Time constant (s) of the running pitch activity that drives that switch online.
+PITCH_SWITCH_TAU_S = 20.0
 
 
 class CalibrationRangeWarning(UserWarning):
     """The record is outside what the calibration record covered."""
 
 
-def pitch_activity_deg(pitch_rad: Any, dt: float) -> float:
-    """RMS (deg) of the blade pitch above :data:`PITCH_ACTIVITY_HZ` (zero-phase high-pass).
+def _activity_filter(dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """Causal 4th-order Butterworth high-pass at :data:`PITCH_ACTIVITY_HZ` (None if the
+    sample rate cannot resolve it). Fourth order: the controller's pitch response (a few
+    degrees at 0.1-0.3 Hz) must not leak into the statistic."""
+    import scipy.signal
 
-    Normal closed-loop operation gives a few hundredths of a degree; a ±0.5 deg random
-    binary perturbation about 0.4 deg. NaN samples are ignored (NaN if too few remain).
+    if not (dt > 0) or PITCH_ACTIVITY_HZ >= 0.5 / dt:
+        return None
+    return scipy.signal.butter(kn.SWITCH_MAX_ORDER, PITCH_ACTIVITY_HZ, btype="high",
+                               fs=1.0 / dt)
+
+
+def pitch_activity_deg(pitch_rad: Any, dt: float) -> float:
+    """RMS (deg) of the blade pitch above :data:`PITCH_ACTIVITY_HZ` (causal high-pass).
+
+    The same filter as the online switch of :class:`DynamicCorrection` (started at rest
+    on the first sample). Normal closed-loop operation gives a few hundredths of a
+    degree; a ±0.5 deg random binary perturbation about 0.4 deg. NaN samples are ignored
+    (NaN if too few remain).
     """
     import scipy.signal
 
     b = np.degrees(np.asarray(pitch_rad, float).ravel())
     b = b[np.isfinite(b)]
-    if dt <= 0 or b.size < 64 or PITCH_ACTIVITY_HZ >= 0.5 / dt:
+    f = _activity_filter(dt)
+    if f is None or b.size < 64:
         return float("nan")
-    num, den = scipy.signal.butter(2, PITCH_ACTIVITY_HZ, btype="high", fs=1.0 / dt)
-    return float(np.std(scipy.signal.filtfilt(num, den, b)))
+    num, den = f
+    y, _ = scipy.signal.lfilter(num, den, b, zi=scipy.signal.lfilter_zi(num, den) * b[0])
+    return float(np.std(y))
 
 #: Signals of the default correction: the estimate itself ("wind", m/s), rotor speed
 #: (rad/s) and blade pitch (rad).
@@ -197,12 +218,51 @@ class DynamicCorrection:
         self.dt_ = float(dt)
         self.fit_rmse_ = {"before": float(np.sqrt(np.mean(r ** 2))),
                           "after": float(np.sqrt(np.mean((r - Zk @ c) ** 2)))}
+        self.coef_without_pitch_ = None
+        self.pitch_activity_deg_ = None
+        names = tuple(self.inputs)
+        if "BldPitch1" in names and len(names) > 1:
+            # the same fit without the pitch terms, for records whose pitch moves in a way
+            # the calibration record never showed (a perturbation): on normal operation
+            # the pitch increments stand for the controller's response to the wind
+            ip = names.index("BldPitch1")
+            cols = np.ones(Z.shape[1], bool)
+            cols[ip * lags.size:(ip + 1) * lags.size] = False
+            Gs = G[np.ix_(cols, cols)]
+            lam_s = float(self.ridge) * np.trace(Gs) / Gs.shape[0]
+            cs = np.zeros(Z.shape[1])
+            cs[cols] = np.linalg.solve(Gs + lam_s * np.eye(Gs.shape[0]), Zk[:, cols].T @ r)
+            self.coef_without_pitch_ = cs.reshape(Xa.shape[1], lags.size)
+            pit = Xa[:, ip]
+            if mask is not None:
+                pit = pit[np.asarray(mask, bool).ravel()]
+            self.pitch_activity_deg_ = pitch_activity_deg(pit, float(dt))
         self._build()
         return self
+
+    def switch_threshold_deg(self) -> float | None:
+        """Pitch activity (deg rms above :data:`PITCH_ACTIVITY_HZ`) above which the pitch
+        terms are switched off (None: no switch, e.g. no pitch input)."""
+        ref = getattr(self, "pitch_activity_deg_", None)
+        if ref is None or not np.isfinite(ref):
+            return None
+        return max(PITCH_ACTIVITY_RATIO * max(ref, 1e-3), PITCH_ACTIVITY_MIN_DEG)
 
     def _build(self) -> None:
         m, nt = self.coef_.shape
         self._const = np.concatenate([[m, nt], self.lags_.astype(float), self.coef_.ravel()])
+        alt = getattr(self, "coef_without_pitch_", None)
+        on = self.switch_threshold_deg()
+        f = _activity_filter(self.dt_)
+        if alt is not None and on is not None and f is not None:
+            b, a = f
+            on_rad = np.radians(on)
+            off_rad = 0.5 * on_rad
+            alpha = min(1.0, self.dt_ / PITCH_SWITCH_TAU_S)
+            ip = tuple(self.inputs).index("BldPitch1")
+            self._const = np.concatenate([self._const, np.asarray(alt, float).ravel(),
+                                          [ip, b.size - 1], b, a[1:],
+                                          [alpha, on_rad ** 2, off_rad ** 2]])
         self._nwork = kn.correction_sizes(m, int(self.lags_.max()))
         self._xbuf = np.zeros(m)
         self.reset()
@@ -241,6 +301,8 @@ class DynamicCorrection:
              "fit_rmse": dict(self.fit_rmse_)}
         if getattr(self, "pitch_activity_deg_", None) is not None:
             d["pitch_activity_deg"] = float(self.pitch_activity_deg_)
+        if getattr(self, "coef_without_pitch_", None) is not None:
+            d["coef_without_pitch"] = np.asarray(self.coef_without_pitch_).tolist()
         return d
 
     @classmethod
@@ -263,6 +325,14 @@ class DynamicCorrection:
         self.fit_rmse_ = dict(d.get("fit_rmse", {}))
         pa = d.get("pitch_activity_deg")
         self.pitch_activity_deg_ = None if pa is None else float(pa)
+        alt = d.get("coef_without_pitch")
+        self.coef_without_pitch_ = None
+        if alt is not None:
+            alt = np.asarray(alt, float)
+            if alt.shape != coef.shape:
+                raise InputDataError(f"dynamic correction: coef_without_pitch shape "
+                                     f"{alt.shape} does not match coef {coef.shape}")
+            self.coef_without_pitch_ = alt
         self._build()
         return self
 
@@ -273,19 +343,24 @@ class DynamicCorrection:
         wind on the calibration record; a pitch perturbation (random binary signal)
         breaks that relation (docs/estimate.md, "Limits").
         """
-        ref = getattr(self, "pitch_activity_deg_", None)
-        if ref is None or not np.isfinite(ref):
+        on = self.switch_threshold_deg()
+        if on is None:
             return
+        ref = self.pitch_activity_deg_
         act = pitch_activity_deg(pitch_rad, dt)
-        if np.isfinite(act) and act > 0.05 and act > PITCH_ACTIVITY_RATIO * max(ref, 1e-3):
+        if np.isfinite(act) and act > on:
             import warnings
 
+            what = ("its pitch terms are switched off while the activity lasts (the "
+                    "pitch-free correction fitted on the same record takes over)"
+                    if getattr(self, "coef_without_pitch_", None) is not None else
+                    "compare with method 'fused-ekf'")
             warnings.warn(
                 f"{source}: the blade pitch has {act:.3f} deg rms above "
                 f"{PITCH_ACTIVITY_HZ:g} Hz, {act / max(ref, 1e-3):.0f}x the calibration "
                 f"record's {ref:.3f} deg (a pitch perturbation?): the dynamic correction was "
-                "not fitted for it; compare with method 'fused-ekf', or calibrate on a "
-                "record with the same pitch activity", CalibrationRangeWarning, stacklevel=3)
+                f"not fitted for it; {what}. Calibrating on a record with the same pitch "
+                "activity is better", CalibrationRangeWarning, stacklevel=3)
 
     def check_dt(self, dt: float, *, source: str = "record") -> None:
         """Raise :class:`ConfigurationError` if ``dt`` differs from the fitted sample time."""

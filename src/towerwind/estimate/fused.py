@@ -33,7 +33,7 @@ import numpy as np
 import xarray as xr
 
 from towerwind.estimate import _kernels as kn
-from towerwind.estimate.correction import DynamicCorrection, pitch_activity_deg
+from towerwind.estimate.correction import DynamicCorrection
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import aero_block, generator_torque_lss
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
@@ -228,9 +228,6 @@ class FusedEstimator:
             dt = float(np.median(np.diff(ds["time"].values)))
             self.correction = DynamicCorrection().fit(
                 raw, X, channel_si(ds, wind_channel), dt, mask=ds["time"].values >= t_min)
-            keep = ds["time"].values >= t_min
-            self.correction.pitch_activity_deg_ = pitch_activity_deg(
-                channel_si(ds, "BldPitch1")[keep], dt)
             self.fit()
         return self
 
