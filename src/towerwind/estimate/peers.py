@@ -5,11 +5,8 @@
   ``ControllerInterface`` (``pip install rosco``).
 * :func:`welib_wind_estimate`: welib's tower-nacelle Kalman filter
   (``welib.kalman.TN``, Branlard et al. 2020: tower-top acceleration + rotor), run
-  through welib's own API with its published settings. welib 4.2.0 is not on the
-  registry and the 4.2.1 sdist lacks its ``requirements.txt``: download it
-  (``pip download welib==4.2.1 --no-deps --no-binary :all:``), unpack, add a
-  ``requirements.txt`` listing numpy, scipy, pandas, matplotlib, sympy and chardet,
-  and ``pip install`` the folder (it reports version 4.2.0).
+  through welib's own API with its published settings (``pip install welib==4.2.0``;
+  the 4.2.1 sdist does not build, it lacks its ``requirements.txt``).
 
 Neither is imported by towerwind itself: both raise :class:`PeerUnavailable` (an
 ``ImportError``) naming what is missing. They read OpenFAST channels (units as in
