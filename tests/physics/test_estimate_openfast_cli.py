@@ -63,3 +63,26 @@ def test_estimate_cli_meets_the_targets_without_naming_a_calibration(openfast_di
     plain = out["without_calibration"]["fused"]
     assert plain["wind_bias_mps"] < -0.05 and plain["wind_rmse_mps"] > m["wind_rmse_mps"]
     assert out_nc.is_file()
+
+
+#: welib's TN-KF run on the PRBS record by towerwind.estimate.peers (docs/estimate.md)
+WELIB_S1403_RMSE = 0.596
+
+
+def test_estimate_cli_on_the_pitch_perturbed_record(openfast_dir, tmp_path):
+    """Model and calibration from normal operation (s1401), scored on the PRBS record: the
+    correction's pitch terms are switched off and the result still beats welib there."""
+    r = CliRunner().invoke(app, ["identify", _outb(openfast_dir, "NREL5MW_U14_TIB_s1401"),
+                                 "--input", "RtAeroFxh", "--output", "TTDspFA",
+                                 "--turbine", "nrel-5mw", "--out", str(tmp_path / "t.json")])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(app, ["estimate", _outb(openfast_dir, "NREL5MW_U14_PRBS_s1403"),
+                                 "--turbine", "nrel-5mw", "--model", str(tmp_path / "t.json"),
+                                 "--out", str(tmp_path / "e.nc"), "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output[r.output.index("{"):])
+    assert out["calibration_source"].startswith("stored in the model file")
+    m = out["methods"]["fused"]
+    assert m["wind_rmse_mps"] < WELIB_S1403_RMSE, m
+    assert m["wind_rmse_mps"] < out["baselines"]["rotor-ekf"]["wind_rmse_mps"], m
+    assert abs(m["wind_lag_s"]) < 0.2, m
