@@ -117,6 +117,19 @@ def test_missing_channel_is_named(five_mw, tmp_path):
         peers.rosco_wind_estimate(_record())
 
 
+def test_dropouts_are_refused(five_mw, tmp_path):
+    t, surf = five_mw
+    ds = _record()
+    ds["NcIMUTAxs"][100] = np.nan
+    with pytest.raises(InputDataError, match="NcIMUTAxs.*NaN"):
+        peers.welib_inputs(ds, tmp_path, surf, t)
+    ds = _record()
+    tt = ds["time"].values.copy()
+    tt[500:] += 0.003
+    with pytest.raises(InputDataError, match="uniformly sampled"):
+        peers.welib_inputs(ds.assign_coords(time=tt), tmp_path, surf, t)
+
+
 def test_discon_edit():
     txt = "0   ! LoggingLevel - {0: write no debug files}\n1  ! WE_Mode - x\n"
     out = peers._set_discon(txt, "LoggingLevel", "1")

@@ -57,6 +57,11 @@ def _require(ds: xr.Dataset, channels: tuple[str, ...], who: str) -> None:
     if missing:
         raise InputDataError(f"{who} needs channel(s) {missing} "
                              f"({ds.attrs.get('source', 'record')})")
+    # the peers have no dropout handling: a NaN would propagate through their filters
+    bad = [c for c in channels if not np.all(np.isfinite(ds[c].values))]
+    if bad:
+        raise InputDataError(f"{who}: channel(s) {bad} contain NaN/inf samples (the peer "
+                             "cannot bridge dropouts; fill or cut the record)")
 
 
 def _dt(ds: xr.Dataset) -> float:
@@ -293,6 +298,7 @@ def welib_inputs(ds: xr.Dataset, folder: str | Path, surface: Any, turbine: Any,
 
     _require(ds, ("TTDspFA", "NcIMUTAxs", "RotSpeed", "GenTq", "BldPitch1", "Azimuth"),
              "welib's TN-KF")
+    _dt(ds)  # welib discretises at one time step
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     base = folder / "wt"
