@@ -169,3 +169,12 @@ def test_pitch_perturbation_switches_off_the_pitch_terms(setup, openfast_dir):
     assert m["wind_rmse_mps"] < WELIB_S1403_RMSE, m
     assert m["wind_rmse_mps"] < r["wind_rmse_mps"] - 0.05, (m, r)
     assert m["wind_lag_s"] < r["wind_lag_s"] - 0.1, (m, r)
+    # the controller-loop path switches the same way, sample by sample
+    from towerwind.io import channel_si
+
+    best.reset()
+    rpm, pit = ds["RotSpeed"].values, ds["BldPitch1"].values
+    qg = channel_si(ds, "GenTq")
+    online = np.array([best.step(float(Y[k, 0]), float(rpm[k]), float(pit[k]), float(qg[k]))
+                       for k in range(ds.sizes["time"])])
+    np.testing.assert_allclose(online, out["RtVAvgxh_fused_est"].values, rtol=0, atol=1e-9)
