@@ -17,6 +17,13 @@ thrust/torque scale factors), which is what keeps it usable at other mean wind
 speeds. The coefficients are a least-squares fit of ``truth - U`` on the increments
 over the calibration record (small ridge for conditioning).
 
+On normal closed-loop operation the pitch increments stand for the controller's
+response to the wind. A record whose pitch moves far faster than the calibration
+record's (a random-binary perturbation, as in identification runs) breaks that, so the
+fit also keeps a pitch-free coefficient set. While the running high-frequency pitch
+activity exceeds :meth:`DynamicCorrection.switch_threshold_deg`, that set is used (with
+hysteresis); ``step`` and ``predict`` switch the same way.
+
 The online form (:meth:`DynamicCorrection.step`) is one numba call on a ring buffer,
 no allocation per sample.
 """
