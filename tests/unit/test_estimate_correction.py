@@ -210,6 +210,12 @@ def test_pitch_free_set_and_the_online_switch():
     dc.reset()
     online = np.array([dc.step(base[k], Xp[k]) for k in range(t.size)])
     np.testing.assert_allclose(online, out, atol=1e-12)
+    # a record starting with a pitch dropout: the activity filter starts on the first
+    # finite sample (no start-up transient, so no switch on normal operation)
+    Xn = X.copy()
+    Xn[:50, 2] = np.nan
+    plain = DynamicCorrection.from_dict({**dc.to_dict(), "coef_without_pitch": None})
+    np.testing.assert_allclose(dc.predict(base, Xn), plain.predict(base, Xn), atol=1e-12)
     # the pitch-free set survives the model file
     d = DynamicCorrection.from_dict(dc.to_dict())
     np.testing.assert_allclose(d.predict(base, Xp), out, atol=1e-12)

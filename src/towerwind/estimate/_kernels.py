@@ -1059,19 +1059,21 @@ def correction_step(const, work, base, x):
             for q in range(H):
                 work[2 + i * H + q] = x[i]
         if switch:
-            # high-pass at rest for a constant input (zero output): z_i = sum_{j>=i} b_j x
-            xp = x[ip] if math.isfinite(x[ip]) else 0.0
-            for i in range(K):
-                acc = 0.0
-                for j in range(i + 1, K + 1):
-                    acc += const[ob + j]
-                work[sw + i] = acc * xp
-            work[ims] = 0.0
+            work[ims] = -1.0  # the filter is started on the first finite sample
             work[ims + 1] = 0.0
         work[1] = 1.0
     if switch:
         xp = x[ip]
-        if math.isfinite(xp):  # transposed direct form II
+        if math.isfinite(xp):
+            if work[ims] < 0.0:
+                # high-pass at rest for a constant input (zero output): z_i = sum_{j>i} b_j x
+                for i in range(K):
+                    acc = 0.0
+                    for j in range(i + 1, K + 1):
+                        acc += const[ob + j]
+                    work[sw + i] = acc * xp
+                work[ims] = 0.0
+            # transposed direct form II
             yv = const[ob] * xp + work[sw]
             for i in range(K - 1):
                 work[sw + i] = (const[ob + i + 1] * xp - const[oa + i + 1] * yv
