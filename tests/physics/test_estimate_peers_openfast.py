@@ -11,6 +11,7 @@ runs short (welib's Python filter costs about 1.5 ms per step).
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from towerwind.estimate import AeroSurface, peers
@@ -46,7 +47,12 @@ def test_welib_tower_nacelle_kf(record):
     U, F, sps = peers.welib_wind_estimate(ds, peers.find_openfast_deck(path),
                                           AeroSurface.from_turbine(t), t,
                                           performance_file=peers.rosco_performance_file(t))
-    keep = ds["time"].values >= 60
+    t_rec = ds["time"].values
+    # started after the start-up transient; the samples before are NaN, not dropped
+    assert U.size == F.size == t_rec.size
+    assert np.isnan(U[t_rec < peers.WELIB_START_TIME - 0.02]).all()
+    assert np.isfinite(U[t_rec >= peers.WELIB_START_TIME]).all()
+    keep = t_rec >= 60
     m = wind_metrics(U[keep], channel_si(ds, "RtVAvgxh")[keep], 0.01)
     f = thrust_metrics(F[keep], channel_si(ds, "RtAeroFxh")[keep])
     assert m["wind_correlation"] > 0.9
@@ -54,3 +60,20 @@ def test_welib_tower_nacelle_kf(record):
     assert 0.0 < m["wind_lag_s"] < 1.0
     assert 2.0 < f["thrust_bias_percent"] < 9.0  # the steady map's bias
     assert sps > 1e-5  # a Python loop: tens of microseconds at the very least
+
+
+def test_welib_high_pitch_after_startup(openfast_dir):
+    """WindPACT at 25 m/s (pitch 20-33 deg): welib tracks the wind when started after the
+    start-up pitch ramp. Started at t = 0 it reads about half the wind for the whole
+    record (bias -5.9 m/s, measured), which was the runner's fault, not welib's."""
+    pytest.importorskip("welib")
+    case = "WP1.5MW_U25_TI12_s2501"
+    p = openfast_dir / case / f"{case}.outb"
+    ds = read_record(p).isel(time=slice(0, 15001))
+    t = load_turbine("windpact-1.5mw")
+    U, _, _ = peers.welib_wind_estimate(ds, peers.find_openfast_deck(p, t),
+                                        AeroSurface.from_turbine(t), t)
+    keep = ds["time"].values >= 60
+    m = wind_metrics(U[keep], channel_si(ds, "RtVAvgxh")[keep], 0.01, short_record="nan")
+    assert abs(m["wind_bias_mps"]) < 1.0
+    assert m["wind_correlation"] > 0.85

@@ -100,6 +100,8 @@ def test_missing_packages_say_so(monkeypatch, five_mw, tmp_path):
         monkeypatch.setitem(sys.modules, mod, None)
     with pytest.raises(peers.PeerUnavailable, match="welib"):
         peers.welib_wind_estimate(ds, tmp_path / "x.fst", surf, t)
+    with pytest.raises(ValueError, match="start_time"):
+        peers.welib_wind_estimate(ds, tmp_path / "x.fst", surf, t, start_time=-1.0)
     ds = ds.assign(GenSpeed=ds["RotSpeed"] * 97, Wind1VelX=("time", np.full(2000, 12.0),
                                                             {"units": "m/s"}))
     for mod in ("rosco", "rosco.toolbox", "rosco.toolbox.control_interface"):

@@ -33,6 +33,7 @@ import xarray as xr
 from towerwind.exceptions import InputDataError
 
 __all__ = ["PEERS", "PeerUnavailable", "WELIB_SIGMA_MEASUREMENT", "WELIB_SIGMA_STATE",
+           "WELIB_START_TIME",
            "find_openfast_deck", "rosco_performance_file", "rosco_wind_estimate",
            "welib_inputs", "welib_wind_estimate"]
 
@@ -328,9 +329,14 @@ def welib_inputs(ds: xr.Dataset, folder: str | Path, surface: Any, turbine: Any,
     return base, meas
 
 
+#: Time (s after the record's first sample) at which welib's TN-KF is started.
+WELIB_START_TIME = 30.0
+
+
 def welib_wind_estimate(ds: xr.Dataset, fst: str | Path, surface: Any, turbine: Any, *,
                         accel_noise: float = 0.08, seed: int = 0,
-                        performance_file: str | Path | None = None
+                        performance_file: str | Path | None = None,
+                        start_time: float = WELIB_START_TIME
                         ) -> tuple[np.ndarray, np.ndarray, float]:
     """welib's tower-nacelle Kalman filter over a record.
 
@@ -340,6 +346,15 @@ def welib_wind_estimate(ds: xr.Dataset, fst: str | Path, surface: Any, turbine: 
     (:data:`WELIB_SIGMA_STATE`, :data:`WELIB_SIGMA_MEASUREMENT`). As in welib's
     examples it starts from the record's true states (``initFromClean``), so score
     after the start-up. Inputs: :func:`welib_inputs`.
+
+    It is started ``start_time`` seconds into the record (default
+    :data:`WELIB_START_TIME`, 30 s), after OpenFAST's start-up transient, as welib's
+    own examples cut their records (``tRange``); the samples before are NaN. Started at
+    the first sample instead, its wind search (a bounded minimisation within 1 m/s of
+    the last estimate on a map whose negative C_P it clips to zero) can be caught on
+    the flat C_P = 0 part during the start-up pitch ramp: on WindPACT U25 it then
+    reads about half the wind for the whole record (bias -5.9 m/s). A record shorter
+    than ``start_time`` + 1 s is run from its first sample.
 
     Returns
     -------
@@ -356,6 +371,8 @@ def welib_wind_estimate(ds: xr.Dataset, fst: str | Path, surface: Any, turbine: 
     PeerUnavailable
         welib not importable or no deck.
     """
+    if not np.isfinite(start_time) or start_time < 0:
+        raise ValueError(f"start_time must be a finite time >= 0 s, got {start_time!r}")
     try:
         # welib prints at import and its CSV reader warns (pandas deprecations)
         with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
@@ -367,6 +384,11 @@ def welib_wind_estimate(ds: xr.Dataset, fst: str | Path, surface: Any, turbine: 
     if fst is None or not Path(fst).exists():
         raise PeerUnavailable(f"welib's TN-KF needs the record's OpenFAST deck (.fst), got "
                               f"{fst!r}")
+    t_all = ds["time"].values
+    i0 = int(np.searchsorted(t_all, t_all[0] + start_time - 1e-9))
+    if t_all[-1] - t_all[min(i0, t_all.size - 1)] < 1.0:
+        i0 = 0
+    ds = ds.isel(time=slice(i0, None))
     tmp = Path(tempfile.mkdtemp(prefix="towerwind_welib_"))
     try:
         base, meas = welib_inputs(ds, tmp, surface, turbine, accel_noise=accel_noise,
@@ -388,4 +410,6 @@ def welib_wind_estimate(ds: xr.Dataset, fst: str | Path, surface: Any, turbine: 
         F = np.asarray(kf.wse.Thrust(U, pit_deg, om), float)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return U, F, el / max(U.size - 1, 1)
+    sps = el / max(U.size - 1, 1)
+    pad = np.full(i0, np.nan)
+    return np.concatenate([pad, U]), np.concatenate([pad, F]), sps
