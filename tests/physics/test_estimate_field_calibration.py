@@ -56,6 +56,8 @@ def test_fused_dyn_calibrated_on_a_lidar_record(setup):
     t, surf, rec, model = setup
     cal = calibrate(surf, _field_like(rec[TRAIN]), turbine=t, model=model,
                     wind_channel="LidarREWS", seed=1)
+    # no RtAeroFxh on a field record: no thrust correction can be fitted
+    assert "dynamic_correction" in cal and "thrust_correction" not in cal
     ds = rec[TEST]
     est = estimate_record(ds, turbine=t, model=model, methods=("fused-dyn",), surface=surf,
                           calibration=cal, seed=0)

@@ -178,3 +178,54 @@ def test_pitch_perturbation_switches_off_the_pitch_terms(setup, openfast_dir):
     online = np.array([best.step(float(Y[k, 0]), float(rpm[k]), float(pit[k]), float(qg[k]))
                        for k in range(ds.sizes["time"])])
     np.testing.assert_allclose(online, out["RtVAvgxh_fused_est"].values, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("case", TEST_RECORDS)
+def test_thrust_correction_from_the_tower_lowers_the_thrust_error(setup, case):
+    """The thrust correction (fitted on s1403's RtAeroFxh from the increments of the
+    measured deflection) lowers the held-out thrust error and leaves the wind alone."""
+    s = setup
+    best = s["best"]
+    tc = best.thrust_correction_
+    assert tc is not None and tuple(tc.inputs) == ("TTDspFA",)
+    assert tc.fit_rmse_["after"] < tc.fit_rmse_["before"]
+    ds = s["tests"][case]
+    Y = add_sensor_noise(ds, ["TTDspFA"], seed=0, noise={"TTDspFA": 1e-3})
+    without = FusedEstimator(s["model"], s["turbine"], surface=s["surface"],
+                             thrust_scale=best.thrust_scale, torque_scale=best.torque_scale,
+                             correction=best.correction).fit(ds)
+    r0 = without.run(ds, measurements=Y)
+    r1 = best.run(ds, measurements=Y)
+    F_true, keep = _truth(ds, "RtAeroFxh")
+    e0 = thrust_mean_abs_error_percent(r0["RtAeroFxh_fused_est"].values[keep], F_true)
+    e1 = thrust_mean_abs_error_percent(r1["RtAeroFxh_fused_est"].values[keep], F_true)
+    assert e1 < e0 - 0.2, (e0, e1)  # measured: s1401 3.94 -> 3.56 %, s1402 4.25 -> 3.75 %
+    np.testing.assert_array_equal(r0["RtVAvgxh_fused_est"].values,
+                                  r1["RtVAvgxh_fused_est"].values)
+
+
+def test_thrust_on_the_prbs_record_within_five_percent(openfast_dir):
+    """The protocol's pair for the PRBS record (model and calibration on s1402): the thrust
+    error meets the issue's <= 5 % there too (4.9 %; 5.3 % without the thrust correction)."""
+    from towerwind.io import read_record
+    from towerwind.sysid import identify_tower
+    from towerwind.turbine import load_turbine
+
+    def rec(c):
+        return read_record(openfast_dir / c / f"{c}.outb")
+
+    cal = rec("NREL5MW_U14_TIB_s1402")
+    t = load_turbine("nrel-5mw")
+    model = identify_tower(cal, output="TTDspFA", decimate=1, turbine="nrel-5mw")
+    best = FusedEstimator(model, t).calibrate(cal, dynamic=True, noise={"TTDspFA": 1e-3},
+                                              seed=1)
+    ds = rec("NREL5MW_U14_PRBS_s1403")
+    Y = add_sensor_noise(ds, ["TTDspFA"], seed=0, noise={"TTDspFA": 1e-3})
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the pitch-perturbation warning (tested above)
+        out = best.run(ds, measurements=Y)
+    F_true, keep = _truth(ds, "RtAeroFxh")
+    assert thrust_mean_abs_error_percent(out["RtAeroFxh_fused_est"].values[keep],
+                                         F_true) <= 5.0

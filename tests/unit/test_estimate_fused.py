@@ -223,3 +223,66 @@ def test_fused_with_correction_contract(fe):
     assert f2.correction_ is not None
     u = f2.step(0.27, 12.1, 6.0, 4.2e4)
     assert np.isfinite(u)
+
+
+def test_hold_dropouts_keeps_the_last_finite_value():
+    from towerwind.estimate.fused import _hold_dropouts
+
+    Y = np.array([[np.nan, np.nan], [1.0, np.nan], [np.nan, np.nan], [3.0, np.nan]])
+    H = _hold_dropouts(Y)
+    np.testing.assert_array_equal(H[:, 0], [1.0, 1.0, 1.0, 3.0])
+    np.testing.assert_array_equal(H[:, 1], 0.0)
+    assert np.isnan(Y[0, 0])  # the input is not modified
+
+
+def _thrust_correction(m, fe):
+    rng = np.random.default_rng(2)
+    y = 0.27 + 0.01 * rng.normal(size=6000)
+    return DynamicCorrection(lags_s=(0.02, 0.1), inputs=tuple(m.output_names)).fit(
+        np.full(6000, 4.5e5), y, 4.5e5 + 1e6 * (y - np.roll(y, 2)), 0.01)
+
+
+def test_thrust_correction_contract(fe):
+    m = _model()
+    X = np.random.default_rng(1).normal(size=(5000, 3))
+    dc = DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.1 * X[:, 1], 0.01)
+    tc = _thrust_correction(m, fe)
+    with pytest.raises(ConfigurationError, match="needs the wind correction"):
+        FusedEstimator(m, "nrel-5mw", surface=fe.surface_, thrust_correction=tc).fit()
+    bad = DynamicCorrection(lags_s=(0.02,), inputs=("TwrBsMyt",)).fit(
+        np.zeros(5000), X[:, 0], X[:, 1], 0.01)
+    with pytest.raises(ConfigurationError, match="tower model measures"):
+        FusedEstimator(m, "nrel-5mw", surface=fe.surface_, correction=dc,
+                       thrust_correction=bad).fit()
+    with pytest.raises(ConfigurationError, match="thrust_correction must be"):
+        FusedEstimator(m, "nrel-5mw", surface=fe.surface_, correction=dc,
+                       thrust_correction=1.0).fit()
+
+
+def test_thrust_correction_changes_the_thrust_only(fe):
+    m = _model()
+    T = 4000
+    t = np.arange(T) * 0.01
+    rng = np.random.default_rng(4)
+    y = 0.27 + 0.02 * np.sin(2 * np.pi * 0.34 * t) + 1e-3 * rng.normal(size=T)
+    y[1500:1520] = np.nan  # a dropout: held, so the thrust stays finite
+    ds = xr.Dataset({"TTDspFA": ("time", y, {"units": "m"}),
+                     "RotSpeed": ("time", np.full(T, 12.1), {"units": "rpm"}),
+                     "BldPitch1": ("time", np.full(T, 6.0), {"units": "deg"}),
+                     "GenTq": ("time", np.full(T, 43.09), {"units": "kN-m"})},
+                    coords={"time": t})
+    X = np.random.default_rng(1).normal(size=(5000, 3))
+    dc = DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.1 * X[:, 1], 0.01)
+    tc = _thrust_correction(m, fe)
+    a = FusedEstimator(m, "nrel-5mw", surface=fe.surface_, correction=dc).fit().run(ds)
+    b = FusedEstimator(m, "nrel-5mw", surface=fe.surface_, correction=dc,
+                       thrust_correction=tc.to_dict()).fit().run(ds)
+    np.testing.assert_array_equal(a["RtVAvgxh_fused_est"].values,
+                                  b["RtVAvgxh_fused_est"].values)
+    Fa, Fb = a["RtAeroFxh_fused_est"].values, b["RtAeroFxh_fused_est"].values
+    assert np.all(np.isfinite(Fb))
+    # the correction is the fitted filter of the deflection increments (lags 2, 10)
+    yh = y.copy()
+    yh[1500:1520] = y[1499]
+    Z = DynamicCorrection.increments(yh[:, None], tc.lags_)
+    np.testing.assert_allclose(Fb - Fa, Z @ tc.coef_.ravel(), rtol=1e-9, atol=1e-6)

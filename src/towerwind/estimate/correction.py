@@ -37,7 +37,8 @@ import numpy as np
 from towerwind.estimate import _kernels as kn
 from towerwind.exceptions import ConfigurationError, InputDataError
 
-__all__ = ["DEFAULT_CORRECTION_INPUTS", "DEFAULT_CORRECTION_LAGS_S", "CalibrationRangeWarning",
+__all__ = ["DEFAULT_CORRECTION_INPUTS", "DEFAULT_CORRECTION_LAGS_S", "THRUST_CORRECTION_LAGS_S",
+           "CalibrationRangeWarning",
            "DynamicCorrection", "pitch_activity_deg"]
 
 #: Corner (Hz) of the pitch activity statistic: above the controller's pitch response to
@@ -94,6 +95,9 @@ DEFAULT_CORRECTION_INPUTS: tuple[str, ...] = ("wind", "RotSpeed", "BldPitch1")
 #: Lags (s) of the increments x[k] - x[k - L].
 #: At a sample time above 0.02 s the default lags shorter than one sample are left out.
 DEFAULT_CORRECTION_LAGS_S: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+#: Lags (s) of the thrust correction of the fused estimator (its inputs are the measured
+#: tower channels): the default set and 3.2 s, which reaches below the tower mode.
+THRUST_CORRECTION_LAGS_S: tuple[float, ...] = DEFAULT_CORRECTION_LAGS_S + (3.2,)
 
 
 class DynamicCorrection:
@@ -137,7 +141,7 @@ class DynamicCorrection:
         if lags.size == 0 or np.any(~np.isfinite(lags)) or np.any(lags <= 0):
             raise ConfigurationError(f"lags_s must be positive seconds, got {self.lags_s!r}")
         L = np.rint(lags / dt).astype(np.int64)
-        if self.lags_s is DEFAULT_CORRECTION_LAGS_S:
+        if self.lags_s is DEFAULT_CORRECTION_LAGS_S or self.lags_s is THRUST_CORRECTION_LAGS_S:
             L = np.unique(L[L >= 1])
         if np.any(L < 1):
             raise ConfigurationError(f"lags_s {self.lags_s!r} has a lag shorter than one "

@@ -22,6 +22,11 @@ calibration has a correction; ``"fused-ekf"`` is the filter without it): with a
 (:meth:`FusedEstimator.calibrate` with ``dynamic=True``) the wind output is corrected by
 a mean-preserving causal filter of the increments of (U, Omega, beta), and the thrust
 output is the calibrated BEM thrust at the corrected wind, k_T F_BEM(U_c, Omega, beta).
+When the calibration record has the aerodynamic thrust (``RtAeroFxh``), a second
+correction of the same kind (``thrust_correction``) adds to that thrust a causal filter of
+the increments of the *measured* tower channel(s), lags 0.02-3.2 s: near and below the
+tower mode the tower sees the thrust better than the steady map at the estimated wind
+does. It changes the thrust output of :meth:`FusedEstimator.run` only, not the wind.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ import numpy as np
 import xarray as xr
 
 from towerwind.estimate import _kernels as kn
-from towerwind.estimate.correction import DynamicCorrection
+from towerwind.estimate.correction import THRUST_CORRECTION_LAGS_S, DynamicCorrection
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import aero_block, generator_torque_lss
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
@@ -90,6 +95,26 @@ FUSED_DEFAULTS: dict[str, float] = {
 }
 
 
+def _hold_dropouts(Y: np.ndarray) -> np.ndarray:
+    """Columns of ``Y`` with each NaN replaced by the last finite value before it (the
+    first finite value before the first one; zero for a column without any)."""
+    Y = np.array(Y, float).reshape(len(Y), -1)
+    for j in range(Y.shape[1]):
+        y = Y[:, j]
+        bad = ~np.isfinite(y)
+        if not bad.any():
+            continue
+        if bad.all():
+            y[:] = 0.0
+            continue
+        idx = np.where(~bad, np.arange(y.size), 0)
+        np.maximum.accumulate(idx, out=idx)
+        y[:] = y[idx]
+        first = int(np.argmax(~bad))
+        y[:first] = y[first]
+    return Y
+
+
 class FusedEstimator:
     """EKF on [rotor speed, tower states, wind, thrust bias] (rotor + tower fusion).
 
@@ -112,6 +137,10 @@ class FusedEstimator:
         Fitted dynamic correction of the wind output (inputs: estimate, rotor speed,
         pitch), or its :meth:`DynamicCorrection.to_dict` form; set by
         :meth:`calibrate` with ``dynamic=True``.
+    thrust_correction : DynamicCorrection or dict, optional
+        Fitted correction of the thrust output (inputs: the tower model's output
+        channels, SI); needs ``correction``. Set by :meth:`calibrate` with
+        ``dynamic=True`` when the record has ``RtAeroFxh``.
     """
 
     #: Run in the tower model's modal coordinates (off only to test the equivalence).
@@ -124,7 +153,7 @@ class FusedEstimator:
                  rotor_process_noise: float | None = None,
                  process_noise_scale: float | None = None, measurement_noise: Any = None,
                  air_density: float | None = None, correction: Any = None,
-                 **kwargs: Any) -> None:
+                 thrust_correction: Any = None, **kwargs: Any) -> None:
         if kwargs:
             raise TypeError(f"FusedEstimator() got unrecognized keyword argument(s): "
                             f"{', '.join(sorted(kwargs))}")
@@ -141,6 +170,7 @@ class FusedEstimator:
         self.measurement_noise = measurement_noise
         self.air_density = air_density
         self.correction = correction
+        self.thrust_correction = thrust_correction
 
     @classmethod
     def from_model(cls, path_or_model: Any, turbine: Any, *, calibrated: bool = True,
@@ -162,6 +192,8 @@ class FusedEstimator:
             kwargs.setdefault("thrust_scale", float(cal.get("thrust_scale", 1.0)))
             kwargs.setdefault("torque_scale", float(cal.get("torque_scale", 1.0)))
             kwargs.setdefault("correction", cal.get("dynamic_correction"))
+            if kwargs.get("correction") is not None:
+                kwargs.setdefault("thrust_correction", cal.get("thrust_correction"))
         return cls(tm, turbine, **kwargs).fit()
 
     def _p(self, name: str) -> float:
@@ -182,7 +214,9 @@ class FusedEstimator:
         2. With ``dynamic=True`` also the :class:`DynamicCorrection`: the calibrated
            filter is run over the record (tower channels with seeded sensor noise,
            default per channel: 1 mm, 0.08 m/s^2, 100 kN m) and the correction of its
-           wind is fitted by least squares to ``wind_channel`` (t >= ``t_min``).
+           wind is fitted by least squares to ``wind_channel`` (t >= ``t_min``); when the
+           record has ``RtAeroFxh``, the thrust correction is then fitted to it the same
+           way, on the increments of the same noisy tower channels.
 
         Parameters
         ----------
@@ -218,6 +252,7 @@ class FusedEstimator:
         self.torque_scale = sc["torque_scale"]
         self.calibration_sources_ = {k: v for k, v in sc.items() if not k.endswith("_scale")}
         self.correction = None
+        self.thrust_correction = None
         self.fit()
         if dynamic:
             from towerwind.estimate.tuning import add_sensor_noise
@@ -229,6 +264,13 @@ class FusedEstimator:
             self.correction = DynamicCorrection().fit(
                 raw, X, channel_si(ds, wind_channel), dt, mask=ds["time"].values >= t_min)
             self.fit()
+            if "RtAeroFxh" in ds:
+                base = self.run(ds, measurements=Y, prefix="_cal")["RtAeroFxh_cal_est"].values
+                self.thrust_correction = DynamicCorrection(
+                    lags_s=THRUST_CORRECTION_LAGS_S, inputs=tuple(self.model_.output_names)
+                ).fit(base, _hold_dropouts(Y), channel_si(ds, "RtAeroFxh"), dt,
+                      mask=ds["time"].values >= t_min)
+                self.fit()
         return self
 
     def fit(self, ds: xr.Dataset | None = None) -> FusedEstimator:
@@ -302,6 +344,21 @@ class FusedEstimator:
                 raise ConfigurationError(f"correction inputs {tuple(corr.inputs)!r}: the fused "
                                          "estimator supplies (wind, RotSpeed, BldPitch1)")
         self.correction_ = corr
+        tc = self.thrust_correction
+        if isinstance(tc, dict):
+            tc = DynamicCorrection.from_dict(tc)
+        if tc is not None:
+            if not isinstance(tc, DynamicCorrection):
+                raise ConfigurationError(f"thrust_correction must be a DynamicCorrection or its "
+                                         f"dict, got {type(tc).__name__}")
+            if corr is None:
+                raise ConfigurationError("thrust_correction was fitted on the wind-corrected "
+                                         "thrust: it needs the wind correction too")
+            tc.check_dt(dt, source="tower model")
+            if tuple(tc.inputs) != tuple(m.output_names):
+                raise ConfigurationError(f"thrust_correction inputs {tuple(tc.inputs)!r}: the "
+                                         f"tower model measures {tuple(m.output_names)!r}")
+        self.thrust_correction_ = tc
         # the online step runs filter + correction in one kernel call on joint buffers
         cc = corr._const if corr is not None else np.zeros(0)
         self._ncw = corr._nwork if corr is not None else 0
@@ -468,6 +525,9 @@ class FusedEstimator:
             kn.aero_loads_run(self._ab, np.ascontiguousarray(U), np.ascontiguousarray(om),
                               np.ascontiguousarray(pit), F, Q)
             long_name += ", dynamically corrected"
+            if self.thrust_correction_ is not None:
+                # the measured channels in SI; a dropout holds the last value (no increment)
+                F = self.thrust_correction_.predict(F, _hold_dropouts(Y))
         U[notop] = np.nan
         out = xr.Dataset(coords={"time": ds["time"].values})
         out[f"RtVAvgxh{prefix}_est"] = ("time", U, {"units": "m/s", "long_name": long_name})

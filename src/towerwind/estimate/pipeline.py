@@ -35,9 +35,11 @@ FUSED_METHODS = ("fused", "fused-dyn", "fused-ekf")
 
 class Calibration(dict):
     """``{"thrust_scale": k_T, "torque_scale": k_Q, "thrust_scale_source": ...,
-    "torque_scale_source": ..., "wind_reference": ...[, "dynamic_correction": {...}]}``.
+    "torque_scale_source": ..., "wind_reference": ...[, "dynamic_correction": {...},
+    "thrust_correction": {...}]}``.
 
-    Fitted on a training record; ``dynamic_correction`` is the
+    Fitted on a training record; ``dynamic_correction`` (the fused filter's wind) and
+    ``thrust_correction`` (its thrust, only when the record has ``RtAeroFxh``) are the
     :meth:`~towerwind.estimate.correction.DynamicCorrection.to_dict` form (JSON-able).
     """
 
@@ -93,6 +95,8 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
                  seed=seed)
     cal = Calibration(thrust_scale=fe.thrust_scale, torque_scale=fe.torque_scale,
                       **fe.calibration_sources_, dynamic_correction=fe.correction.to_dict())
+    if fe.thrust_correction is not None:
+        cal["thrust_correction"] = fe.thrust_correction.to_dict()
     bad = [m for m in tune if m not in ("rls", "augmented")]
     if bad:
         raise ConfigurationError(f"tune: {bad} cannot be tuned; choose from rls, augmented")
@@ -366,8 +370,10 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
             out["RtVAvgxh_rotor-ekf_est"] = r["RtVAvgxh_rotor-ekf_est"]
         else:
             corr = cal.get("dynamic_correction") if meth != "fused-ekf" else None
+            tcorr = cal.get("thrust_correction") if corr is not None else None
             fe = FusedEstimator(tm, t, surface=surf, thrust_scale=kT, torque_scale=kQ,
-                                correction=corr, **(fused_kwargs or {})).fit(ds)
+                                correction=corr, thrust_correction=tcorr,
+                                **(fused_kwargs or {})).fit(ds)
             r = fe.run(ds, measurements=Y, rotor_speed=om, prefix=f"_{meth}")
             for name in (f"RtVAvgxh_{meth}_est", f"RtAeroFxh_{meth}_est", f"dropout_{meth}"):
                 out[name] = r[name]
