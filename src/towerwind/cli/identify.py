@@ -156,7 +156,9 @@ def register(app: typer.Typer) -> None:
             "calibration": ({"thrust_scale": calibration["thrust_scale"],
                              "torque_scale": calibration["torque_scale"],
                              "dynamic_correction_fit_rmse_mps":
-                                 calibration.get("dynamic_correction", {}).get("fit_rmse")}
+                                 calibration.get("dynamic_correction", {}).get("fit_rmse"),
+                             "thrust_correction_fit_rmse_N":
+                                 calibration.get("thrust_correction", {}).get("fit_rmse")}
                             if calibration else None),
             "seconds": time.perf_counter() - t_start,
         }
