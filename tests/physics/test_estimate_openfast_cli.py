@@ -74,8 +74,12 @@ def test_estimate_cli_on_the_pitch_perturbed_record(openfast_dir, tmp_path):
     correction's pitch terms are switched off and the result still beats welib there."""
     r = CliRunner().invoke(app, ["identify", _outb(openfast_dir, "NREL5MW_U14_TIB_s1401"),
                                  "--input", "RtAeroFxh", "--output", "TTDspFA",
-                                 "--turbine", "nrel-5mw", "--out", str(tmp_path / "t.json")])
+                                 "--turbine", "nrel-5mw", "--out", str(tmp_path / "t.json"),
+                                 "--json"])
     assert r.exit_code == 0, r.output
+    summary = json.loads(r.output[r.output.index("{"):])
+    fit = summary["calibration"]["thrust_correction_fit_rmse_N"]
+    assert fit["after"] < fit["before"]  # the record has RtAeroFxh: the thrust correction
     r = CliRunner().invoke(app, ["estimate", _outb(openfast_dir, "NREL5MW_U14_PRBS_s1403"),
                                  "--turbine", "nrel-5mw", "--model", str(tmp_path / "t.json"),
                                  "--out", str(tmp_path / "e.nc"), "--json"])
