@@ -21,7 +21,7 @@ from towerwind.estimate import (
     ThrustEstimator,
     TowerModel,
 )
-from towerwind.estimate.correction import DynamicCorrection
+from towerwind.estimate.correction import THRUST_CORRECTION_LAGS_S, DynamicCorrection
 from towerwind.estimate.fused import FusedEstimator
 
 
@@ -68,6 +68,14 @@ def correction(rng) -> DynamicCorrection:
     X = np.column_stack([np.full(5000, 12.0), np.full(5000, 1.27), np.full(5000, 0.14)])
     X += 0.01 * rng.standard_normal(X.shape)
     return DynamicCorrection().fit(X[:, 0], X, X[:, 0] + 0.01 * X[:, 1], 0.01)
+
+
+def thrust_correction(rng) -> DynamicCorrection:
+    """A fitted thrust correction of the calibrated default's size (one tower channel, the
+    eight lags of THRUST_CORRECTION_LAGS_S)."""
+    y = 0.27 + 0.01 * rng.standard_normal(5000)
+    return DynamicCorrection(lags_s=THRUST_CORRECTION_LAGS_S, inputs=("TTDspFA",)).fit(
+        np.full(5000, 4e5), y, 4e5 + 1e6 * (y - 0.27), 0.01)
 
 
 def per_step(fn, values, repeat=3) -> float:
@@ -121,10 +129,12 @@ def main() -> None:
     ds["GenTq"] = ("time", np.full(T, 43.09), {"units": "kN-m"})
     # the identified 5 MW deflection models have n = 6-8 states, the WindPACT ones 4-6
     dc = correction(rng)
+    tc = thrust_correction(rng)  # the calibrated "fused" also corrects its thrust (round 7)
     for modes in (3, 4, 5):
         mm = modal_model(modes)
         for name, corr in (("fused-ekf", None), ("fused", dc)):
-            fe = FusedEstimator(mm, "nrel-5mw", surface=surf, correction=corr).fit()
+            fe = FusedEstimator(mm, "nrel-5mw", surface=surf, correction=corr,
+                                thrust_correction=tc if corr is not None else None).fit()
             fe.run(ds.isel(time=slice(0, 1000)))
             el = np.inf
             for _ in range(2):  # best of 2: the machine is shared
