@@ -371,7 +371,7 @@ class DynamicCorrection:
                 f"{PITCH_ACTIVITY_HZ:g} Hz, {act / max(ref, 1e-3):.0f}x the calibration "
                 f"record's {ref:.3f} deg (a pitch perturbation?): the dynamic correction was "
                 f"not fitted for it; {what}. Calibrating on a record with the same pitch "
-                "activity is better", CalibrationRangeWarning, stacklevel=3)
+                "activity is better.", CalibrationRangeWarning, stacklevel=3)
 
     def check_dt(self, dt: float, *, source: str = "record") -> None:
         """Raise :class:`ConfigurationError` if ``dt`` differs from the fitted sample time."""
