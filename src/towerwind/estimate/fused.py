@@ -95,6 +95,18 @@ FUSED_DEFAULTS: dict[str, float] = {
 }
 
 
+def _fitted_correction(value: Any, name: str, dt: float) -> DynamicCorrection | None:
+    """``value`` (a DynamicCorrection, its dict or None) as a fitted correction at ``dt``."""
+    if value is None:
+        return None
+    corr = DynamicCorrection.from_dict(value) if isinstance(value, dict) else value
+    if not isinstance(corr, DynamicCorrection):
+        raise ConfigurationError(f"{name} must be a DynamicCorrection or its dict, "
+                                 f"got {type(corr).__name__}")
+    corr.check_dt(dt, source="tower model")
+    return corr
+
+
 def _hold_dropouts(Y: np.ndarray) -> np.ndarray:
     """Columns of ``Y`` with each NaN replaced by the last finite value before it (the
     first finite value before the first one; zero for a column without any)."""
@@ -332,29 +344,16 @@ class FusedEstimator:
         self._scalar = p == 1
         self._y0 = float(m.output_offset[0])
         self._yinv = 1.0 / float(m.output_scale[0])
-        corr = self.correction
-        if isinstance(corr, dict):
-            corr = DynamicCorrection.from_dict(corr)
-        if corr is not None:
-            if not isinstance(corr, DynamicCorrection):
-                raise ConfigurationError(f"correction must be a DynamicCorrection or its dict, "
-                                         f"got {type(corr).__name__}")
-            corr.check_dt(dt, source="tower model")
-            if len(tuple(corr.inputs)) != 3:
-                raise ConfigurationError(f"correction inputs {tuple(corr.inputs)!r}: the fused "
-                                         "estimator supplies (wind, RotSpeed, BldPitch1)")
+        corr = _fitted_correction(self.correction, "correction", dt)
+        if corr is not None and len(tuple(corr.inputs)) != 3:
+            raise ConfigurationError(f"correction inputs {tuple(corr.inputs)!r}: the fused "
+                                     "estimator supplies (wind, RotSpeed, BldPitch1)")
         self.correction_ = corr
-        tc = self.thrust_correction
-        if isinstance(tc, dict):
-            tc = DynamicCorrection.from_dict(tc)
+        tc = _fitted_correction(self.thrust_correction, "thrust_correction", dt)
         if tc is not None:
-            if not isinstance(tc, DynamicCorrection):
-                raise ConfigurationError(f"thrust_correction must be a DynamicCorrection or its "
-                                         f"dict, got {type(tc).__name__}")
             if corr is None:
                 raise ConfigurationError("thrust_correction was fitted on the wind-corrected "
                                          "thrust: it needs the wind correction too")
-            tc.check_dt(dt, source="tower model")
             if tuple(tc.inputs) != tuple(m.output_names):
                 raise ConfigurationError(f"thrust_correction inputs {tuple(tc.inputs)!r}: the "
                                          f"tower model measures {tuple(m.output_names)!r}")
