@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from towerwind.estimate import AeroSurface, TableInverse, calibrate_thrust_scale
+from towerwind.estimate.correction import CalibrationRangeWarning
 from towerwind.estimate.fused import FusedEstimator
 from towerwind.estimate.tuning import add_sensor_noise
 from towerwind.evaluate.metrics import thrust_mean_abs_error_percent, wind_metrics
@@ -199,14 +200,14 @@ def test_thrust_correction_from_the_tower_lowers_the_thrust_error(setup, case):
     F_true, keep = _truth(ds, "RtAeroFxh")
     e0 = thrust_mean_abs_error_percent(r0["RtAeroFxh_fused_est"].values[keep], F_true)
     e1 = thrust_mean_abs_error_percent(r1["RtAeroFxh_fused_est"].values[keep], F_true)
-    assert e1 < e0 - 0.2, (e0, e1)  # measured: s1401 3.94 -> 3.56 %, s1402 4.25 -> 3.75 %
+    assert e1 < e0 - 0.2, (e0, e1)  # measured: s1401 3.94 -> 3.51 %, s1402 4.25 -> 3.67 %
     np.testing.assert_array_equal(r0["RtVAvgxh_fused_est"].values,
                                   r1["RtVAvgxh_fused_est"].values)
 
 
 def test_thrust_on_the_prbs_record_within_five_percent(openfast_dir):
     """The protocol's pair for the PRBS record (model and calibration on s1402): the thrust
-    error meets the issue's <= 5 % there too (4.9 %; 5.3 % without the thrust correction)."""
+    error meets the issue's <= 5 % there too (4.8 %; 5.3 % without the thrust correction)."""
     from towerwind.io import read_record
     from towerwind.sysid import identify_tower
     from towerwind.turbine import load_turbine
@@ -229,3 +230,14 @@ def test_thrust_on_the_prbs_record_within_five_percent(openfast_dir):
     F_true, keep = _truth(ds, "RtAeroFxh")
     assert thrust_mean_abs_error_percent(out["RtAeroFxh_fused_est"].values[keep],
                                          F_true) <= 5.0
+
+
+def test_short_calibration_record_keeps_the_wind_correction(setup):
+    """A calibration record too short for the thrust correction's 6.4-s lag (50 s here)
+    still gives the wind correction; the thrust correction is left out, with a warning."""
+    s = setup
+    short = s["train"].sel(time=slice(0.0, 50.0))
+    with pytest.warns(CalibrationRangeWarning, match="thrust correction needs at least 64 s"):
+        fe = FusedEstimator(s["model"], s["turbine"], surface=s["surface"]).calibrate(
+            short, dynamic=True, noise={"TTDspFA": 1e-3}, seed=1, t_min=10.0)
+    assert fe.correction_ is not None and fe.thrust_correction_ is None

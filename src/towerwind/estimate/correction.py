@@ -96,8 +96,12 @@ DEFAULT_CORRECTION_INPUTS: tuple[str, ...] = ("wind", "RotSpeed", "BldPitch1")
 #: At a sample time above 0.02 s the default lags shorter than one sample are left out.
 DEFAULT_CORRECTION_LAGS_S: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
 #: Lags (s) of the thrust correction of the fused estimator (its inputs are the measured
-#: tower channels): the default set and 3.2 s, which reaches below the tower mode.
-THRUST_CORRECTION_LAGS_S: tuple[float, ...] = DEFAULT_CORRECTION_LAGS_S + (3.2,)
+#: tower channels): dense below 0.4 s, where the deflection carries the 3P and blade
+#: content, and 3.2 and 6.4 s, which reach below the tower mode. Chosen on the calibration
+#: records alone (fit on the first half, scored on the second; docs/estimate.md).
+#: Lags shorter than one sample are left out at coarser sample times.
+THRUST_CORRECTION_LAGS_S: tuple[float, ...] = (0.01, 0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2,
+                                               0.3, 0.4, 0.6, 0.8, 1.2, 1.6, 3.2, 6.4)
 
 
 class DynamicCorrection:

@@ -24,7 +24,7 @@ a mean-preserving causal filter of the increments of (U, Omega, beta), and the t
 output is the calibrated BEM thrust at the corrected wind, k_T F_BEM(U_c, Omega, beta).
 When the calibration record has the aerodynamic thrust (``RtAeroFxh``), a second
 correction of the same kind (``thrust_correction``) adds to that thrust a causal filter of
-the increments of the *measured* tower channel(s), lags 0.02-3.2 s: near and below the
+the increments of the *measured* tower channel(s), lags 0.01-6.4 s: near and below the
 tower mode the tower sees the thrust better than the steady map at the estimated wind
 does. It changes the thrust output of :meth:`FusedEstimator.run` only, not the wind.
 """
@@ -32,13 +32,18 @@ does. It changes the thrust output of :meth:`FusedEstimator.run` only, not the w
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
 from towerwind.estimate import _kernels as kn
-from towerwind.estimate.correction import THRUST_CORRECTION_LAGS_S, DynamicCorrection
+from towerwind.estimate.correction import (
+    THRUST_CORRECTION_LAGS_S,
+    CalibrationRangeWarning,
+    DynamicCorrection,
+)
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import aero_block, generator_torque_lss
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
@@ -276,7 +281,15 @@ class FusedEstimator:
             self.correction = DynamicCorrection().fit(
                 raw, X, channel_si(ds, wind_channel), dt, mask=ds["time"].values >= t_min)
             self.fit()
-            if "RtAeroFxh" in ds:
+            need = 10 * max(THRUST_CORRECTION_LAGS_S) + 2 * dt
+            span = float(ds["time"].values[-1] - ds["time"].values[0])
+            if "RtAeroFxh" in ds and span < need:
+                # the wind correction is fitted; only the thrust output goes without
+                warnings.warn(f"calibration record spans {span:.0f} s: the thrust correction "
+                              f"needs at least {need:.0f} s (lags up to "
+                              f"{max(THRUST_CORRECTION_LAGS_S):g} s); it is left out",
+                              CalibrationRangeWarning, stacklevel=2)
+            elif "RtAeroFxh" in ds:
                 base = self.run(ds, measurements=Y, prefix="_cal")["RtAeroFxh_cal_est"].values
                 self.thrust_correction = DynamicCorrection(
                     lags_s=THRUST_CORRECTION_LAGS_S, inputs=tuple(self.model_.output_names)
