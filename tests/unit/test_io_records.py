@@ -125,6 +125,26 @@ def test_csv_openfast_io_dataframe_headers(tmp_path):
     np.testing.assert_allclose(channel_si(ds, "GenPwr"), [1e3, 3e3, 5e3])
 
 
+def test_time_in_milliseconds_is_converted_and_a_non_time_unit_refused(tmp_path):
+    p = tmp_path / "r.csv"
+    p.write_text("Time_[ms],RotSpeed_[rpm]\n0,12\n10,12\n20,12\n")
+    ds = read_record(p)
+    np.testing.assert_allclose(ds["time"].values, [0.0, 0.01, 0.02])
+    assert ds.attrs["dt"] == pytest.approx(0.01)
+    q = tmp_path / "u.csv"
+    q.write_text("Time,RotSpeed\n(ms),(rpm)\n0,12\n10,12\n")
+    assert read_record(q).attrs["dt"] == pytest.approx(0.01)
+    bad = tmp_path / "b.csv"
+    bad.write_text("Time_[rpm],RotSpeed_[rpm]\n0,12\n1,12\n")
+    with pytest.raises(InputDataError, match="b.csv: column 'Time' has unit 'rpm'"):
+        read_record(bad)
+
+
+def test_write_record_creates_missing_directories(tmp_path):
+    p = write_record(_record(), tmp_path / "a" / "b" / "r.nc")
+    assert p.exists() and read_record(p).sizes["time"] == 201
+
+
 def test_csv_without_units_takes_table_units(tmp_path):
     p = tmp_path / "r.csv"
     p.write_text("Time,RotSpeed,Other\n0,12,1\n0.1,12,1\n")

@@ -385,6 +385,7 @@ class TowerModel:
     def to_json(self, path: str | Path) -> Path:
         """Write :meth:`to_dict` as JSON."""
         path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(self.to_dict(), indent=1))
         return path
 

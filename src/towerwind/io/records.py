@@ -223,6 +223,15 @@ def _columns_from_table(names: list[str], arrays: list[np.ndarray], unit_row: li
         raise InputDataError(f"{source}: no 'Time' column (columns: {', '.join(clean)})")
     cols: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
+    tunit = parsed[tcol][1]
+    if unit_row is not None:
+        tunit = unit_row[tcol].strip().strip("()[]").strip()
+    tscale = 1.0
+    if tunit:
+        si, tscale = si_conversion(tunit, channel=clean[tcol])
+        if si != "s":
+            raise InputDataError(f"{source}: column {clean[tcol]!r} has unit {tunit!r}, "
+                                 "which is not a time unit (s, ms, min)")
     for i, (name, unit) in enumerate(parsed):
         if i == tcol:
             continue
@@ -232,7 +241,7 @@ def _columns_from_table(names: list[str], arrays: list[np.ndarray], unit_row: li
             unit = CHANNELS[name].units if name in CHANNELS else ""
         cols[name] = arrays[i]
         units[name] = unit
-    return np.asarray(arrays[tcol], dtype=float), cols, units
+    return tscale * np.asarray(arrays[tcol], dtype=float), cols, units
 
 
 def _is_number(s: str) -> bool:
@@ -500,6 +509,7 @@ def write_record(ds: xr.Dataset, path: str | Path) -> Path:
     ext = p.suffix.lower()
     src = str(ds.attrs.get("source", "<dataset>"))
     check_record(ds, source=src)
+    p.parent.mkdir(parents=True, exist_ok=True)
     if ext == ".nc":
         out = ds.copy()
         out.attrs = _split_attrs(ds.attrs, f"{p}: dataset")

@@ -528,6 +528,7 @@ class StateSpaceModel:
         (settings and provenance). Format described in ``docs/sysid.md``.
         """
         p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n")
         return p
 

@@ -233,5 +233,6 @@ def write_turbine_yaml(turbine: Turbine, path: str | Path, header: str = "") -> 
     text = yaml.dump(_plain(d), Dumper=_FlowDumper, sort_keys=False, width=100)
     if header:
         text = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines()) + text
+    p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(text)
     return p
