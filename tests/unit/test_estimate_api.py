@@ -200,3 +200,21 @@ def test_no_warnings_from_a_plain_fit():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         ThrustEstimator(_model()).fit()
+
+
+@pytest.mark.parametrize("sigma", [-1e-3, float("nan")])
+def test_negative_or_nan_sensor_noise_is_refused(sigma):
+    from towerwind.estimate.tuning import add_sensor_noise
+
+    ds = xr.Dataset({"TTDspFA": ("time", np.zeros(10), {"units": "m"})},
+                    coords={"time": np.arange(10) * 0.01})
+    with pytest.raises(ConfigurationError, match="sensor noise of 'TTDspFA' must be"):
+        add_sensor_noise(ds, ["TTDspFA"], noise={"TTDspFA": sigma})
+
+
+def test_calibration_low_pass_at_or_above_nyquist_is_the_identity():
+    from towerwind.estimate.inverse_aero import _lowpass
+
+    x = np.random.default_rng(0).normal(size=200)
+    np.testing.assert_array_equal(_lowpass(x, 0.5, 1.0), x)  # 1 Hz record, 0.5 Hz corner
+    assert np.std(_lowpass(x, 0.5, 0.01)) < 0.3 * np.std(x)

@@ -72,6 +72,16 @@ def test_constant_output_and_bad_dt(data):
         identify_n4sid(u, y, -0.05)
 
 
+@pytest.mark.parametrize("kw, match", [({"decimate": 0}, "decimate must be a positive"),
+                                       ({"decimate": 1.5}, "decimate must be a positive"),
+                                       ({"order": 0}, "order must be 'auto' or a positive"),
+                                       ({"order": -2}, "order must be 'auto' or a positive")])
+def test_nonpositive_order_or_decimation_is_refused(data, kw, match):
+    u, y = data
+    with pytest.raises(InputDataError, match=match):
+        identify_n4sid(u, y, 0.05, **kw)
+
+
 def test_order_above_what_the_data_support(data):
     u, y = data
     with pytest.raises(ModelError, match="order 25 is above what the data support"):

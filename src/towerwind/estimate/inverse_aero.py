@@ -567,6 +567,7 @@ class NeuralInverse(InverseAero):
         if not hasattr(self, "coefs_"):
             raise ModelError("NeuralInverse: nothing to save, call fit() first")
         path = Path(path).with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {f"W{i}": c for i, c in enumerate(self.coefs_)}
         arrays.update({f"b{i}": b for i, b in enumerate(self.intercepts_)})
         arrays.update(x_mean=self.x_mean_, x_std=self.x_std_,
@@ -665,6 +666,9 @@ CALIBRATION_LOWPASS_HZ: dict[str, float] = {"thrust": 0.05, "torque": 0.5}
 def _lowpass(x: np.ndarray, fc: float, dt: float) -> np.ndarray:
     import scipy.signal
 
+    if fc >= 0.45 / dt:
+        # the record holds nothing above its Nyquist frequency: nothing to remove
+        return np.asarray(x, float)
     sos = scipy.signal.butter(2, fc, fs=1.0 / dt, output="sos")
     return scipy.signal.sosfiltfilt(sos, x)
 

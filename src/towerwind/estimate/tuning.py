@@ -70,6 +70,9 @@ def add_sensor_noise(ds: xr.Dataset, channels: list[str], *, seed: int = 0,
     cols = []
     for ch in channels:
         s = noise[ch] if noise and ch in noise else default_measurement_noise(ch)
+        if not (np.isfinite(s) and s >= 0):
+            raise ConfigurationError(f"sensor noise of {ch!r} must be a standard deviation "
+                                     f">= 0 (SI), got {s!r}")
         v = channel_si(ds, ch)
         cols.append(v + rng.normal(0.0, s, v.size))
     return np.column_stack(cols)

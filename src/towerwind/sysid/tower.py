@@ -222,6 +222,8 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
         ``turbine``, ``sample_rate_hz``.
     """
     ds = read_record(data) if isinstance(data, str | Path) else data
+    if isinstance(decimate, bool) or not isinstance(decimate, int | np.integer) or decimate < 1:
+        raise InputDataError(f"decimate must be a positive integer (1 = none), got {decimate!r}")
     u, y, dt, info = tower_signals(ds, input=input, output=output, t_min=t_min, t_max=t_max,
                                    turbine=turbine, wind_channel=wind_channel)
     tname = None
