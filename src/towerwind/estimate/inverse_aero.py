@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -794,4 +795,9 @@ def calibrate_scales(surface: AeroSurface, ds: xr.Dataset, *, turbine: Any,
             raise InputDataError(f"{src}: calibrated {k} = {out[k]:.3g} is implausible (BEM "
                                  "vs the record by more than a factor 3): check the wind "
                                  "reference, its units and its time alignment")
+        if not 0.75 < out[k] < 1.33:
+            # on the shared OpenFAST records the steady BEM is within 10 % of AeroDyn
+            warnings.warn(f"{src}: calibrated {k} = {out[k]:.3g} is far from 1: check the "
+                          "units of BldPitch1 (deg), RotSpeed (rpm) and the wind reference",
+                          stacklevel=2)
     return out

@@ -84,6 +84,11 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     -------
     Calibration
     """
+    if turbine is not None:
+        from towerwind.turbine import Turbine, load_turbine
+
+        check_record_plausibility(
+            ds, turbine if isinstance(turbine, Turbine) else load_turbine(turbine), model)
     if model is None:
         from towerwind.estimate.inverse_aero import calibrate_scales
 
@@ -220,17 +225,144 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
     return None, "none"
 
 
-def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
-          wind_truth: str = "RtVAvgxh") -> dict[str, dict[str, float]]:
-    """Metrics per estimate in ``out`` (``RtVAvgxh*_est`` / ``RtAeroFxh*_est``)."""
+def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -> None:
+    """Refuse a record that cannot be this turbine's, or whose units are wrong.
+
+    Unit mistakes and another turbine's record otherwise give estimates that are wrong
+    by factors, silently. Errors (``InputDataError``): rotor speed averaging above 1.3x
+    or reaching 3x the rated rotor speed; generator power or torque averaging above 1.5x
+    their rated values; a pitch beyond 95 deg; a tower channel of the model that is
+    constant, or whose mean is far outside (or of the opposite sign to) the model's
+    identification record. A warning: a pitch that stays below 1 deg while the turbine
+    runs at rated speed and torque (radians labelled deg?).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The record (OpenFAST channel names and units).
+    turbine : Turbine
+    model : TowerModel, optional
+        Its tower channels are checked too.
+    """
     from towerwind.io import channel_si
 
+    src = ds.attrs.get("source", "record")
+    c = turbine.controller
+    rated_om = c.rated_rotor_speed_rpm * np.pi / 30.0
+
+    def stat(name):
+        if name not in ds:
+            return None
+        v = channel_si(ds, name)
+        v = v[np.isfinite(v)]
+        return v if v.size else None
+
+    om = stat("RotSpeed")
+    operating = None
+    if om is not None:
+        operating = om > 0.05 * rated_om
+        if operating.any():
+            mean = float(om[operating].mean())
+            if mean > 1.3 * rated_om or float(om.max()) > 3.0 * rated_om:
+                raise InputDataError(
+                    f"{src}: RotSpeed averages {mean * 30 / np.pi:.3g} rpm (max "
+                    f"{float(om.max()) * 30 / np.pi:.3g}) in operation, against the rated "
+                    f"{c.rated_rotor_speed_rpm:g} rpm of turbine {turbine.name!r}: a record of "
+                    "another turbine, or wrong units (RotSpeed is in rpm)?")
+    for name, rated, unit, scale in (("GenPwr", c.rated_power, "kW", 1e-3),
+                                     ("GenTq", c.rated_generator_torque, "kN m", 1e-3)):
+        v = stat(name)
+        if v is not None and rated > 0 and float(np.mean(v)) > 1.5 * rated:
+            raise InputDataError(
+                f"{src}: {name} averages {float(np.mean(v)) * scale:.4g} {unit}, "
+                f"{float(np.mean(v)) / rated:.1f}x the rated {rated * scale:.4g} {unit} of "
+                f"turbine {turbine.name!r}: a record of another turbine, or wrong units?")
+    pit = stat("BldPitch1")
+    if pit is not None:
+        if float(np.max(np.abs(pit))) > np.radians(95.0):
+            raise InputDataError(
+                f"{src}: BldPitch1 reaches {np.degrees(float(np.max(np.abs(pit)))):.4g} deg: "
+                "pitch beyond 95 deg is not a blade pitch (degrees labelled rad?)")
+        q = stat("GenTq")
+        if (om is not None and q is not None and operating.any()
+                and float(np.median(om[operating])) > 0.97 * rated_om
+                and float(np.median(q)) > 0.9 * c.rated_generator_torque
+                and float(np.max(pit)) < np.radians(1.0)):
+            warnings.warn(
+                f"{src}: the turbine runs at rated speed and torque (above rated wind) but "
+                f"BldPitch1 never exceeds {np.degrees(float(np.max(pit))):.2g} deg: is the "
+                "pitch in radians but labelled deg?", stacklevel=2)
+    if model is None:
+        return
+    tm = TowerModel.load(model)
+    for i, ch in enumerate(tm.output_names):
+        v = stat(ch)
+        if v is None:
+            continue
+        if float(np.ptp(v)) == 0.0:
+            raise InputDataError(f"{src}: {ch} is constant ({float(v[0]):.6g}) over the "
+                                 "record: a dead or disconnected sensor?")
+        o = float(tm.output_offset[i])
+        sc = float(tm.output_scale[i])
+        m = float(np.mean(v))
+        if abs(o) > 3.0 * sc:  # a channel with a clear static level (deflection, moment)
+            if m * o < 0 and abs(m) > 0.5 * abs(o):
+                raise InputDataError(
+                    f"{src}: {ch} averages {m:.4g} (SI), the opposite sign of the model's "
+                    f"identification record ({o:.4g}): the sensor's sign convention differs "
+                    "(OpenFAST: positive downwind)?")
+            if abs(m) > 5.0 * abs(o) + 5.0 * sc:
+                raise InputDataError(
+                    f"{src}: {ch} averages {m:.4g} (SI), {abs(m / o):.3g}x the model's "
+                    f"identification record ({o:.4g}): wrong units (e.g. mm labelled m)?")
+
+
+def check_scoring_window(ds: xr.Dataset, t_min: float, *, wind_truth: str = "RtVAvgxh",
+                         min_seconds: float = 10.0) -> None:
+    """Refuse a scored window t >= ``t_min`` too short to score (only with truth channels).
+
+    Raises
+    ------
+    InputDataError
+        Fewer than ``min_seconds`` of record at or after ``t_min`` while the record has
+        a truth channel (``wind_truth`` or ``RtAeroFxh``) to score against.
+    """
+    if wind_truth not in ds and "RtAeroFxh" not in ds:
+        return
+    t = np.asarray(ds["time"].values, float)
+    k = t >= t_min
+    span = float(t[k][-1] - t[k][0]) if k.sum() >= 2 else 0.0
+    if span < min_seconds:
+        src = ds.attrs.get("source", "record")
+        raise InputDataError(
+            f"{src}: the scored window t >= {t_min:g} s holds {span:.3g} s of record "
+            f"(it spans {t[0]:.6g}-{t[-1]:.6g} s); at least {min_seconds:g} s are needed: "
+            "lower --t-min (the start-up transient of a simulation lasts about 60 s)")
+
+
+def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
+          wind_truth: str = "RtVAvgxh") -> dict[str, dict[str, float]]:
+    """Metrics per estimate in ``out`` (``RtVAvgxh*_est`` / ``RtAeroFxh*_est``).
+
+    A window too short for a coherence band gives NaN for that band (warned), not an
+    error; a window shorter than 10 s is refused (:func:`check_scoring_window`).
+    """
+    from towerwind.io import channel_si
+
+    check_scoring_window(ds, t_min, wind_truth=wind_truth)
     t = ds["time"].values
     keep = t >= t_min
     dt = float(np.median(np.diff(t)))
     res: dict[str, dict[str, float]] = {}
     Ut = channel_si(ds, wind_truth) if wind_truth in ds else None
     Ft = channel_si(ds, "RtAeroFxh") if "RtAeroFxh" in ds else None
+    unresolved: set[str] = set()
+
+    def wind_scores(est, true):
+        r = wind_metrics(est, true, dt, short_record="nan")
+        unresolved.update(k for k in ("coherence_low", "coherence_mid") if not np.isfinite(r[k]))
+        return r
+
     for name in out.data_vars:
         name = str(name)
         if not name.endswith("_est"):
@@ -238,17 +370,21 @@ def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
         if name.startswith("RtVAvgxh"):
             key = name[len("RtVAvgxh"):-4].lstrip("_") or "estimate"
             if Ut is not None:
-                res.setdefault(key, {}).update(wind_metrics(out[name].values[keep], Ut[keep], dt))
+                res.setdefault(key, {}).update(wind_scores(out[name].values[keep], Ut[keep]))
         elif name.startswith("RtAeroFxh"):
             key = name[len("RtAeroFxh"):-4].lstrip("_") or "estimate"
             if Ft is not None:
                 res.setdefault(key, {}).update(thrust_metrics(out[name].values[keep], Ft[keep]))
     if Ut is not None and "Wind1VelX" in ds:
-        res["hub_anemometer"] = wind_metrics(channel_si(ds, "Wind1VelX")[keep], Ut[keep], dt)
+        res["hub_anemometer"] = wind_scores(channel_si(ds, "Wind1VelX")[keep], Ut[keep])
     for k, v in out.attrs.items():
         if k.startswith("samples_per_second_"):
             m = k[len("samples_per_second_"):]
             res.setdefault(m, {})["samples_per_second"] = float(v)
+    if unresolved:
+        warnings.warn(f"the scored window ({float(t[keep][-1] - t[keep][0]):.0f} s) is too "
+                      f"short for {', '.join(sorted(unresolved))}: NaN (the 0.02-Hz band "
+                      "needs about 100 s)", stacklevel=2)
     return res
 
 
@@ -329,7 +465,9 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                                  "(CLI: --calibration-record)")
     if any(m in methods for m in ("rls", "augmented", *FUSED_METHODS)):
         if model is None:
-            raise ConfigurationError(f"methods {methods} need a tower model (--model)")
+            need = [m for m in methods if m in ("rls", "augmented", *FUSED_METHODS)]
+            raise ConfigurationError(f"method(s) {', '.join(need)} need a tower model "
+                                     "(--model; rotor-ekf runs without one)")
         tm = TowerModel.load(model)
         tm.check_compatible(turbine=t.name, source=f"turbine {t.name!r}")
         if measurement is not None and tuple(tm.output_names) != (measurement,):
@@ -338,6 +476,7 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                 f"{list(tm.output_names)}: identify a model for it "
                 f"(identify_tower(..., output={measurement!r}))")
         Y = add_sensor_noise(ds, list(tm.output_names), seed=seed, noise=noise)
+    check_record_plausibility(ds, t, tm)
     om = channel_si(ds, "RotSpeed")
     if rotor_speed_noise_rpm > 0:
         rng = np.random.default_rng(seed + 1)

@@ -1,0 +1,106 @@
+"""Records that cannot be right for the turbine or the model are refused, not estimated."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+import scipy.linalg
+import xarray as xr
+
+from towerwind.estimate import TowerModel
+from towerwind.estimate.pipeline import (
+    check_record_plausibility,
+    check_scoring_window,
+    score,
+)
+from towerwind.exceptions import InputDataError
+from towerwind.turbine import load_turbine
+
+T5 = load_turbine("nrel-5mw")
+
+
+def _model():
+    w, z, dt = 2 * np.pi * 0.34, 0.05, 0.01
+    Ac = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
+    Bc = np.array([[0.0], [w * w]])
+    M = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((1, 3))]]) * dt)
+    return TowerModel(A=M[:2, :2], B=M[:2, 2:], C=[[1.0, 0.0]], D=[[0.0]], dt=dt,
+                      output_names=("TTDspFA",), input_scale=1e5, input_offset=4.5e5,
+                      output_scale=[0.05], output_offset=[0.27],
+                      process_cov=1e-5 * np.eye(2), turbine="nrel-5mw")
+
+
+def _record(n=2000, *, rpm=12.1, pitch_deg=8.0, gentq_knm=43.09, defl=0.27, pitch_unit="deg",
+            genpwr_kw=None):
+    rng = np.random.default_rng(0)
+    t = np.arange(n) * 0.01
+    d = {"RotSpeed": ("time", rpm + 0.1 * rng.normal(size=n), {"units": "rpm"}),
+         "BldPitch1": ("time", pitch_deg + 1.0 * rng.normal(size=n), {"units": pitch_unit}),
+         "GenTq": ("time", np.full(n, gentq_knm), {"units": "kN-m"}),
+         "TTDspFA": ("time", defl + 0.02 * rng.normal(size=n), {"units": "m"})}
+    if genpwr_kw is not None:
+        d["GenPwr"] = ("time", np.full(n, genpwr_kw), {"units": "kW"})
+    return xr.Dataset(d, coords={"time": t}, attrs={"source": "rec.nc"})
+
+
+def test_a_normal_record_passes():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_record_plausibility(_record(genpwr_kw=5000.0), T5, _model())
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"rpm": 12.1 * 9.55}, "RotSpeed averages 116 rpm"),  # rad/s read as rpm x 9.55
+    ({"gentq_knm": 43.09 * 5}, "GenTq averages 215.* kN m, 5.0x the rated 43.09 kN m"),
+    ({"genpwr_kw": 15000.0}, "GenPwr averages 1.5e\\+04 kW, 3.0x the rated 5000 kW"),
+    ({"pitch_deg": 400.0}, "BldPitch1 reaches"),
+])
+def test_another_turbine_or_wrong_units_is_refused(kw, match):
+    with pytest.raises(InputDataError, match=match):
+        check_record_plausibility(_record(**kw), T5)
+
+
+def test_pitch_in_radians_labelled_degrees_is_warned():
+    ds = _record(pitch_deg=0.14)
+    ds["BldPitch1"] = ("time", np.clip(ds["BldPitch1"].values * 0.01, -0.02, 0.2),
+                       {"units": "deg"})
+    with pytest.warns(UserWarning, match="pitch in radians but labelled deg"):
+        check_record_plausibility(ds, T5)
+
+
+@pytest.mark.parametrize("defl, match", [(0.27e3, "wrong units"), (-0.27, "opposite sign")])
+def test_tower_channel_far_from_the_model_is_refused(defl, match):
+    with pytest.raises(InputDataError, match=match):
+        check_record_plausibility(_record(defl=defl), T5, _model())
+
+
+def test_a_constant_tower_channel_is_a_dead_sensor():
+    ds = _record()
+    ds["TTDspFA"] = ("time", np.zeros(ds.sizes["time"]), {"units": "m"})
+    with pytest.raises(InputDataError, match="TTDspFA is constant"):
+        check_record_plausibility(ds, T5, _model())
+
+
+def _truth_record(seconds):
+    n = int(seconds / 0.01) + 1
+    t = np.arange(n) * 0.01
+    u = 14 + np.sin(0.3 * t)
+    return xr.Dataset({"RtVAvgxh": ("time", u, {"units": "m/s"})}, coords={"time": t},
+                      attrs={"source": "short.nc"})
+
+
+def test_an_empty_scored_window_is_refused_up_front():
+    with pytest.raises(InputDataError, match="short.nc: the scored window t >= 700 s holds 0 s"):
+        check_scoring_window(_truth_record(100.0), 700.0)
+    check_scoring_window(_truth_record(100.0).drop_vars("RtVAvgxh"), 700.0)  # nothing to score
+
+
+def test_a_window_too_short_for_the_low_band_gives_nan_not_an_error():
+    ds = _truth_record(90.0)
+    out = xr.Dataset({"RtVAvgxh_x_est": ("time", ds["RtVAvgxh"].values + 0.1)},
+                     coords={"time": ds["time"].values})
+    with pytest.warns(UserWarning, match="too short for coherence_low"):
+        res = score(out, ds, t_min=60.0)
+    assert np.isnan(res["x"]["coherence_low"]) and np.isfinite(res["x"]["wind_rmse_mps"])
