@@ -281,3 +281,18 @@ def test_a_pitch_perturbation_unseen_in_calibration_is_warned(files: Path):
         warnings.simplefilter("error", CalibrationRangeWarning)
         fe2.run(normal)
         fe2.run(prbs)
+
+
+def test_model_less_options_are_refused_with_the_cli_names(files: Path):
+    from towerwind.exceptions import ConfigurationError
+
+    runner = CliRunner()
+    base = ["estimate", str(files / "test.nc"), "--turbine", "windpact-1.5mw",
+            "--out", str(files / "x.nc")]
+    r = runner.invoke(app, base + ["--measurement", "YawBrTAxp"])
+    assert isinstance(r.exception, ConfigurationError)
+    assert "--measurement YawBrTAxp needs --model" in str(r.exception)
+    r = runner.invoke(app, base + ["--method", "rls"])
+    assert isinstance(r.exception, ConfigurationError)
+    assert "method(s) rls need a tower model" in str(r.exception)
+    assert "rotor-ekf runs without one" in str(r.exception)

@@ -79,6 +79,28 @@ def test_identify_command_errors(tmp_path):
     assert "--order 'many'" in str(r.exception)
 
 
+def test_identify_refuses_two_outputs_and_an_unusable_model(tmp_path):
+    from towerwind.exceptions import ConfigurationError, ModelError
+
+    train, _ = _record(tmp_path / "train.nc", 1)
+    r = CliRunner().invoke(app, ["identify", str(train), "--output", "TTDspFA,YawBrTAxp",
+                                 "--out", str(tmp_path / "m.json")])
+    assert isinstance(r.exception, ConfigurationError)
+    assert "one tower channel per model" in str(r.exception)
+    # the input is white noise unrelated to the output: a model explaining nothing
+    rng = np.random.default_rng(5)
+    u, y, _ = two_mode_tower_data(8000, dt=0.05, seed=1)
+    t = np.arange(u.size) * 0.05
+    junk = write_record(record_from_arrays(t, {"RtAeroFxh": rng.normal(size=u.size),
+                                               "TTDspFA": y}, source="junk"),
+                        tmp_path / "junk.nc")
+    r = CliRunner().invoke(app, ["identify", str(junk), "--t-min", "0", "--order", "2",
+                                 "--out", str(tmp_path / "junk.json")])
+    assert isinstance(r.exception, ModelError), r.output
+    assert "not usable" in str(r.exception)
+    assert not (tmp_path / "junk.json").exists()
+
+
 @pytest.mark.parametrize("order", ["2", "auto"])
 def test_identify_command_text_output(tmp_path, order):
     train, _ = _record(tmp_path / "train.nc", 3)

@@ -46,8 +46,15 @@ def _root(
 
 def main() -> None:
     """Entry point of the ``towerwind`` script; errors of towerwind print one clear line."""
+    import warnings
+
     from towerwind.exceptions import TowerwindError
 
+    def _show(message, category, filename, lineno, file=None, line=None):
+        # one readable line per warning, not Python's "file:line: Category" form
+        typer.secho(f"warning: {message}", fg=typer.colors.YELLOW, err=True)
+
+    warnings.showwarning = _show
     try:
         app()
     except TowerwindError as exc:

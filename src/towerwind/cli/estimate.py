@@ -69,6 +69,7 @@ def register(app: typer.Typer) -> None:
         from towerwind.estimate.peers import PEERS
         from towerwind.estimate.pipeline import (
             calibrate,
+            check_scoring_window,
             estimate_record,
             model_calibration,
             score,
@@ -82,6 +83,7 @@ def register(app: typer.Typer) -> None:
         if bad:
             raise ConfigurationError(f"--baseline {bad[0]!r}: choose from {', '.join(PEERS)}")
         ds = read_record(data)
+        check_scoring_window(ds, t_min)  # before the work, not after it
         ds_full = ds
         t = load_turbine(turbine)
         tm = TowerModel.load(model) if model is not None else None
@@ -92,6 +94,13 @@ def register(app: typer.Typer) -> None:
             from towerwind.pipeline import record_at_dt
 
             ds = record_at_dt(ds, tm.dt)
+        if tm is None and measurement is not None:
+            raise ConfigurationError(f"--measurement {measurement} needs --model: a tower model "
+                                     f"identified for that channel (towerwind identify ... "
+                                     f"--output {measurement})")
+        if tm is not None:
+            # before any calibration: another turbine's model must not get that far
+            tm.check_compatible(turbine=t.name, source=f"--turbine {turbine}")
         if tm is not None and measurement is not None and measurement not in tm.output_names:
             raise ConfigurationError(f"--measurement {measurement} but the model {model} has "
                                      f"output(s) {list(tm.output_names)}")

@@ -61,6 +61,11 @@ def register(app: typer.Typer) -> None:
         from towerwind.sysid.tower import operating_modes
 
         t_start = time.perf_counter()
+        if "," in output:
+            from towerwind.exceptions import ConfigurationError
+
+            raise ConfigurationError(f"--output {output!r}: one tower channel per model "
+                                     "(identify one model per sensor)")
         inputs = [s.strip() for s in input.split(",") if s.strip()]
         input_arg: str | list[str] = inputs[0] if len(inputs) == 1 else inputs
         if order == "auto":
@@ -93,6 +98,7 @@ def register(app: typer.Typer) -> None:
                 operating = operating_modes(ds, model, wind_channel=operating_input,
                                             output=output, decimate=decimate,
                                             t_min=t_min, t_max=t_max)
+        _refuse_unusable(model, vaf_train, ds, t_min=t_min, t_max=t_max, decimate=decimate)
         calibration = None
         tname = turbine or ds.attrs.get("turbine")
         if calibrate_ and tname and wind_channel in ds.data_vars:
@@ -112,6 +118,11 @@ def register(app: typer.Typer) -> None:
                             err=True)
             else:
                 store_calibration(model, calibration, record=str(data), turbine=t_obj.name)
+        elif calibrate_ and tname:
+            typer.secho(f"note: no calibration stored: {data} has no wind reference channel "
+                        f"{wind_channel!r} (pass --wind-channel, e.g. a lidar's rotor "
+                        "average); `towerwind estimate` then runs uncalibrated unless given "
+                        "--calibration-record", err=True)
         elif calibrate_ and not tname:
             typer.secho("note: no calibration stored (give --turbine to store the fused "
                         "estimator's calibration in the model file)", err=True)
@@ -170,3 +181,33 @@ def register(app: typer.Typer) -> None:
                           else ""))
             for d in summary["modes"]:
                 typer.echo(f"  mode {d['frequency_hz']:.4f} Hz, damping {d['damping_ratio']:.4f}")
+
+
+#: Below this VAF (%) on its own training record a model explains nothing of the tower.
+MIN_USABLE_VAF_PERCENT = 10.0
+
+
+def _refuse_unusable(model, vaf, ds, *, t_min, t_max, decimate) -> None:
+    """An unstable model or one with (almost) no VAF is an error, not a written file."""
+    import numpy as np
+
+    from towerwind.exceptions import ModelError
+
+    problems = []
+    if not model.is_stable():
+        p = np.abs(model.poles())
+        problems.append(f"it is unstable (largest pole magnitude {p.max():.4f})")
+    if not np.isfinite(vaf) or vaf < MIN_USABLE_VAF_PERCENT:
+        problems.append(f"its VAF on the training record is {vaf:.1f} % "
+                        f"(< {MIN_USABLE_VAF_PERCENT:g} %)")
+    if not problems:
+        return
+    t = ds["time"].values
+    t1 = t[-1] if t_max is None else min(t_max, t[-1])
+    used = max(0.0, float(t1 - max(t_min, t[0])))
+    nyq = 0.5 / (float(np.median(np.diff(t))) * decimate)
+    raise ModelError(
+        f"identified model is not usable: {' and '.join(problems)}. It used {used:.0f} s of "
+        f"record (t >= {t_min:g} s) at a Nyquist frequency of {nyq:.3g} Hz: identify on at "
+        "least about 200 s of operation, with a Nyquist frequency well above the tower's "
+        "first mode (lower --decimate), or check the input and output channels")

@@ -226,8 +226,9 @@ class ThrustEstimator:
         if not np.any(obs):
             msg = (f"mean thrust is not observable from {list(m.output_names)}: the model has "
                    "no static response (an accelerometer sees only the fluctuations). Fuse "
-                   "with a tower-base moment or a rotor-based estimate (FusedEstimator), or "
-                   "pass allow_unobservable_mean=True to hold initial_thrust as the mean.")
+                   "with a tower-base moment or a rotor-based estimate (FusedEstimator; CLI: "
+                   "--method fused), or pass allow_unobservable_mean=True to hold "
+                   "initial_thrust as the mean.")
             if not self.allow_unobservable_mean:
                 raise ModelError(msg)
             warnings.warn(msg, UnobservableMeanWarning, stacklevel=2)
