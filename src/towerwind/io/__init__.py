@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from towerwind.io.channels import CHANNELS, SI_CONVERSIONS, ChannelInfo, channel_info, si_conversion
 from towerwind.io.records import (
+    RecordWarning,
     channel_si,
     check_record,
     read_record,
@@ -21,6 +22,7 @@ __all__ = [
     "CHANNELS",
     "SI_CONVERSIONS",
     "ChannelInfo",
+    "RecordWarning",
     "channel_info",
     "channel_si",
     "check_record",

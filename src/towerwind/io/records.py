@@ -12,6 +12,7 @@ import csv
 import json
 import math
 import re
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -19,10 +20,11 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from towerwind.exceptions import InputDataError
+from towerwind.exceptions import ConfigurationError, InputDataError
 from towerwind.io.channels import CHANNELS, si_conversion
 
 __all__ = [
+    "RecordWarning",
     "channel_si",
     "check_record",
     "read_record",
@@ -44,11 +46,62 @@ _HEADER_UNIT = re.compile(r"^\s*(?P<name>[^\[\(]+?)[_\s]*[\[\(](?P<unit>[^\]\)]*
 # looser check (a missing sample is a 100 % deviation, still caught) and are re-gridded.
 _DT_RTOL_EXACT = 1e-6
 _DT_RTOL_TEXT = 0.02
+# |t| beyond this is not a time in seconds (~3200 years): integer epoch ms/us/ns taken as s
+_T_ABS_MAX = 1e11
+
+_NAN_POLICIES = ("raise", "keep")
+
+# time units accepted for a Time column/coordinate: factor to s and pandas' unit name
+_TIME_UNITS: dict[str, tuple[float, str]] = {
+    "s": (1.0, "s"), "sec": (1.0, "s"), "secs": (1.0, "s"), "second": (1.0, "s"),
+    "seconds": (1.0, "s"),
+    "ms": (1e-3, "ms"), "msec": (1e-3, "ms"), "millisecond": (1e-3, "ms"),
+    "milliseconds": (1e-3, "ms"),
+    "us": (1e-6, "us"), "microsecond": (1e-6, "us"), "microseconds": (1e-6, "us"),
+    "ns": (1e-9, "ns"), "nanosecond": (1e-9, "ns"), "nanoseconds": (1e-9, "ns"),
+    "min": (60.0, "min"), "minute": (60.0, "min"), "minutes": (60.0, "min"),
+    "h": (3600.0, "h"), "hr": (3600.0, "h"), "hour": (3600.0, "h"), "hours": (3600.0, "h"),
+    "d": (86400.0, "D"), "day": (86400.0, "D"), "days": (86400.0, "D"),
+}
+# CF convention: "<unit> since <reference date>"
+_CF_SINCE = re.compile(r"^\s*(?P<unit>[A-Za-z]+)\s+since\s+(?P<ref>\S.*?)\s*$")
+_ISO_DATE = re.compile(r"^\s*\d{4}-\d{1,2}-\d{1,2}([ T]|$)")
+_JUNK_NAME = re.compile(r"^\s*(Unnamed: \d+.*)?\s*$")
+
+
+class RecordWarning(UserWarning):
+    """A record was readable but something in it was ignored (e.g. a text column)."""
+
+
+def _nan_policy(nan: str) -> str:
+    if not isinstance(nan, str) or nan not in _NAN_POLICIES:
+        raise ConfigurationError(
+            f"nan={nan!r} is not a NaN policy; use one of "
+            f"{', '.join(map(repr, _NAN_POLICIES))}")
+    return nan
+
+
+def _ft(x: float) -> str:
+    """Format a time for messages (epoch seconds need more than 6 digits)."""
+    return f"{x:.6g}" if abs(x) < 1e5 else f"{x:.4f}"
+
+
+def _resolution(values: np.ndarray) -> float:
+    """Spacing of adjacent representable values at the largest |value| (0 for non-floats)."""
+    v = np.asarray(values)
+    if v.dtype.kind != "f" or v.size == 0:
+        return 0.0
+    a = np.abs(v[np.isfinite(v)])
+    return float(np.spacing(a.max())) if a.size else 0.0
 
 
 # --------------------------------------------------------------------------- validation
-def _check_time(t: np.ndarray, source: str, rtol: float) -> float:
-    """Validate a time vector (finite, strictly increasing, uniform) and return dt (s)."""
+def _check_time(t: np.ndarray, source: str, rtol: float, res: float = 0.0) -> float:
+    """Validate a time vector (finite, strictly increasing, uniform) and return dt (s).
+
+    `res` (s) is the resolution of the stored times (float spacing at the largest |t|):
+    the intervals may deviate from the mean by ``rtol * dt + 2 * res``.
+    """
     name = "Time"
     if t.ndim != 1 or t.size < 2:
         raise InputDataError(f"{source}: channel {name!r} must hold at least 2 samples, "
@@ -58,46 +111,116 @@ def _check_time(t: np.ndarray, source: str, rtol: float) -> float:
         k = int(np.argmax(bad))
         raise InputDataError(f"{source}: channel {name!r} has {int(bad.sum())} non-finite "
                              f"values (first at sample {k})")
-    d = np.diff(t)
+    res = max(res, _resolution(np.asarray(t, dtype=float)))
+    tmax = float(np.max(np.abs(t)))
+    if tmax > _T_ABS_MAX:
+        raise InputDataError(
+            f"{source}: channel {name!r} reaches |t| = {tmax:.6g} s (> {_T_ABS_MAX:.0e} s): "
+            "not seconds (integer epoch ms/us/ns?); store it as datetime64, or give its "
+            "unit (e.g. 'nanoseconds since 1970-01-01')")
+    tr = np.asarray(t, dtype=float) - float(t[0])
+    d = np.diff(tr)
     if (d == 0).any():
         k = int(np.argmax(d == 0))
         raise InputDataError(f"{source}: channel {name!r} has {int((d == 0).sum())} duplicate "
-                             f"times (first t = {t[k]:.6g} s at samples {k} and {k + 1})")
+                             f"times (first t = {_ft(t[k])} s at samples {k} and {k + 1})")
     if (d < 0).any():
         k = int(np.argmax(d < 0))
         raise InputDataError(f"{source}: channel {name!r} is not increasing "
-                             f"(t = {t[k]:.6g} s then {t[k + 1]:.6g} s at sample {k + 1})")
-    dt = float((t[-1] - t[0]) / (t.size - 1))
+                             f"(t = {_ft(t[k])} s then {_ft(t[k + 1])} s at sample {k + 1})")
+    dt = float(tr[-1] / (t.size - 1))
+    if 2.0 * res > 0.5 * dt:
+        raise InputDataError(
+            f"{source}: channel {name!r} is stored with a resolution of {res:.3g} s at "
+            f"|t| = {_ft(tmax)} s, too coarse for the interval {dt:.6g} s (store time in "
+            "float64 or relative to the start)")
     dev = np.abs(d - dt)
     k = int(np.argmax(dev))
-    if dev[k] > rtol * dt:
+    if dev[k] > rtol * dt + 2.0 * res:
         raise InputDataError(
             f"{source}: channel {name!r} is not uniformly sampled: interval {d[k]:.6g} s at "
-            f"t = {t[k]:.6g} s against the mean {dt:.6g} s (gap or jitter; resample first)")
+            f"t = {_ft(t[k])} s against the mean {dt:.6g} s (gap or jitter; resample first)")
     return dt
 
 
-def _check_values(name: str, v: np.ndarray, t: np.ndarray, source: str) -> None:
+def _regrid(t: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares uniform grid ``t0 + k dt`` through the given times."""
+    t = np.asarray(t, dtype=float)
+    k = np.arange(t.size, dtype=float)
+    # fit on t - t[0]: exact for epoch times, where a fit on t itself loses digits
+    dt, a = np.polyfit(k, t - t[0], 1)
+    # the fit's round-off (a = -3e-14 s for a record printed from 0) must not move
+    # the first sample across a t_min boundary: snap the start to the stored one
+    if abs(a) < 1e-6 * abs(dt):
+        a = 0.0
+    return t[0] + (a + dt * k), float(dt)
+
+
+def _needs_regrid(dt: float, res: float, rtol: float) -> bool:
+    """Times whose float resolution is not negligible against the tolerance."""
+    return res > 0.01 * rtol * dt
+
+
+def _check_values(name: str, v: np.ndarray, t: np.ndarray, source: str,
+                  nan: str = "raise") -> tuple[np.ndarray, int]:
+    """Check one channel; return it (inf -> NaN under ``nan="keep"``) and its NaN count."""
     if not np.issubdtype(v.dtype, np.number) and v.dtype != bool:
         raise InputDataError(f"{source}: channel {name!r} is not numeric (dtype {v.dtype})")
     if np.issubdtype(v.dtype, np.floating) or np.issubdtype(v.dtype, np.complexfloating):
         bad = ~np.isfinite(v)
         if bad.any():
-            k = int(np.argmax(bad))
-            raise InputDataError(
-                f"{source}: channel {name!r} has {int(bad.sum())} NaN/inf values "
-                f"(first at t = {t[k]:.6g} s, sample {k})")
+            if nan == "raise":
+                k = int(np.argmax(bad))
+                raise InputDataError(
+                    f"{source}: channel {name!r} has {int(bad.sum())} NaN/inf values "
+                    f"(first at t = {_ft(t[k])} s, sample {k}; read with nan='keep' to "
+                    "keep them)")
+            inf = bad & ~np.isnan(v)
+            if inf.any():
+                v = v.copy()
+                v[inf] = np.nan
+            return v, int(bad.sum())
+    return v, 0
 
 
-def check_record(ds: xr.Dataset, *, source: str | None = None) -> float:
+def _time_values_s(values: np.ndarray, source: str) -> np.ndarray:
+    """Time coordinate values as float seconds (datetime64 -> seconds since the first)."""
+    v = np.asarray(values)
+    if v.dtype.kind == "M":
+        return _datetime_seconds(v, source)[0]
+    if v.dtype.kind == "m":
+        return v / np.timedelta64(1, "s")
+    return np.asarray(v, dtype=float)
+
+
+def _check_record(ds: xr.Dataset, src: str, nan: str) -> tuple[float, dict[str, int]]:
+    if "time" not in ds.coords:
+        raise InputDataError(f"{src}: no 'time' coordinate (have {list(ds.coords)})")
+    raw = np.asarray(ds["time"].values)
+    t = _time_values_s(raw, src)
+    dt = _check_time(t, src, _DT_RTOL_EXACT, _resolution(raw))
+    counts: dict[str, int] = {}
+    for name, var in ds.data_vars.items():
+        if var.dims == ("time",):
+            _, n = _check_values(str(name), np.asarray(var.values), t, src, nan)
+            if n:
+                counts[str(name)] = n
+    return dt, counts
+
+
+def check_record(ds: xr.Dataset, *, source: str | None = None, nan: str = "raise") -> float:
     """Check that a dataset is a valid record and return its sample interval.
 
     Parameters
     ----------
     ds : xarray.Dataset
-        Dataset with a ``time`` coordinate (s).
+        Dataset with a ``time`` coordinate (s, or datetime64).
     source : str, optional
         Name used in error messages; default ``ds.attrs["source"]``.
+    nan : {"raise", "keep"}, optional
+        ``"raise"`` (default): NaN/inf in a channel is an error. ``"keep"``: NaN/inf
+        are accepted and counted in ``ds.attrs["nan_counts"]`` (set in place;
+        ``{channel: count}`` of the channels that have any); values are not changed.
 
     Returns
     -------
@@ -108,39 +231,152 @@ def check_record(ds: xr.Dataset, *, source: str | None = None) -> float:
     ------
     InputDataError
         No ``time`` coordinate; time non-finite, duplicated, decreasing or non-uniform;
-        a channel on ``time`` holding NaN/inf.
+        (``nan="raise"``) a channel on ``time`` holding NaN/inf.
+    ConfigurationError
+        `nan` is not ``"raise"`` or ``"keep"``.
     """
+    _nan_policy(nan)
     src = source or str(ds.attrs.get("source", "<dataset>"))
-    if "time" not in ds.coords:
-        raise InputDataError(f"{src}: no 'time' coordinate (have {list(ds.coords)})")
-    t = np.asarray(ds["time"].values, dtype=float)
-    dt = _check_time(t, src, _DT_RTOL_EXACT)
-    for name, var in ds.data_vars.items():
-        if var.dims == ("time",):
-            _check_values(str(name), np.asarray(var.values), t, src)
+    dt, counts = _check_record(ds, src, nan)
+    if nan == "keep":
+        ds.attrs["nan_counts"] = counts
     return dt
 
 
+# --------------------------------------------------------------------------- time axis
+def _datetime_seconds(values: Any, source: str) -> tuple[np.ndarray, str]:
+    """datetime64 (or tz-aware pandas) times -> (seconds since the first, ISO origin).
+
+    NaT become NaN (refused later by :func:`_check_time`).
+    """
+    import pandas as pd
+
+    idx = pd.DatetimeIndex(values)
+    tz = idx.tz
+    naive = idx.tz_convert(None) if tz is not None else idx  # UTC for tz-aware times
+    arr = naive.to_numpy()
+    bad = np.isnat(arr)
+    if bad.all():
+        raise InputDataError(f"{source}: channel 'Time' has {arr.size} non-finite values "
+                             "(all NaT)")
+    first = arr[~bad][0]
+    t = np.full(arr.shape, np.nan)
+    # integer nanoseconds since the first sample: exact (never the raw epoch count as s)
+    t[~bad] = (arr[~bad] - first).astype("timedelta64[ns]").astype(np.int64) * 1e-9
+    origin = pd.Timestamp(first)
+    if tz is not None:
+        origin = origin.tz_localize("UTC").tz_convert(tz)
+    return t, origin.isoformat()
+
+
+def _time_unit(unit: str | None, source: str, what: str) -> tuple[float, str, str | None]:
+    """Parse a time unit: (factor to s, pandas unit, CF reference date or None)."""
+    u = (unit or "").strip().strip("()[]").strip()
+    if u == "":
+        return 1.0, "s", None
+    ref = None
+    m = _CF_SINCE.match(u)
+    if m:
+        u, ref = m.group("unit"), m.group("ref")
+    key = u if u in _TIME_UNITS else u.lower()
+    if key not in _TIME_UNITS:
+        raise InputDataError(
+            f"{source}: {what} has unit {unit!r}, which is not a time unit (s, ms, min, h, "
+            "or CF '<unit> since <date>')")
+    factor, pdu = _TIME_UNITS[key]
+    return factor, pdu, ref
+
+
+def _numeric_time(raw: np.ndarray, unit: str | None, source: str,
+                  what: str) -> tuple[np.ndarray, float, str | None]:
+    """Numeric times with a unit -> (seconds, resolution (s), ISO origin or None)."""
+    import pandas as pd
+
+    factor, pdu, ref = _time_unit(unit, source, what)
+    raw = np.asarray(raw)
+    if raw.dtype.kind not in "iuf":
+        raise InputDataError(f"{source}: {what} is not numeric (dtype {raw.dtype})")
+    res = _resolution(raw) * factor
+    if ref is None:
+        t = raw.astype(float)
+        if factor != 1.0:
+            t = t * factor
+        return t, max(res, _resolution(t)), None
+    ok = np.flatnonzero(np.isfinite(raw)) if raw.dtype.kind == "f" else np.arange(raw.size)
+    if ok.size == 0:
+        return raw.astype(float), res, None  # refused as non-finite by _check_time
+    if raw.dtype.kind == "u":
+        raw = raw.astype(np.int64)  # differences of unsigned times must not wrap around
+    first = raw[ok[0]]
+    t = (raw - first).astype(float) * factor  # offsets from the first sample: exact for ints
+    try:
+        origin = pd.Timestamp(ref) + pd.to_timedelta(first.item(), unit=pdu)
+    except (ValueError, TypeError, OverflowError) as exc:
+        raise InputDataError(f"{source}: {what} has unit {unit!r} with an unreadable "
+                             f"reference date: {exc}") from None
+    return t, max(res, _resolution(t)), origin.isoformat()
+
+
+def _any_time(raw: Any, unit: str | None, source: str,
+              what: str) -> tuple[np.ndarray, float, str | None]:
+    """Times of any storage (numeric + unit, datetime64, timedelta64, ISO strings)."""
+    import pandas as pd
+
+    if isinstance(raw, pd.DatetimeIndex | pd.Series) and isinstance(
+            raw.dtype, pd.DatetimeTZDtype):
+        t, origin = _datetime_seconds(raw, source)
+        return t, 0.0, origin
+    raw = np.asarray(raw)
+    kind = raw.dtype.kind
+    if kind == "M":
+        t, origin = _datetime_seconds(raw, source)
+        return t, 0.0, origin
+    if kind == "m":
+        return raw / np.timedelta64(1, "s"), 0.0, None
+    if kind in "OUST":
+        s = pd.Series(raw)
+        first = next((x for x in s if isinstance(x, str) and x.strip()), None)
+        if first is not None and _ISO_DATE.match(first):
+            try:
+                parsed = pd.to_datetime(s, format="ISO8601")
+            except (ValueError, TypeError):
+                try:  # mixed UTC offsets
+                    parsed = pd.to_datetime(s, format="ISO8601", utc=True)
+                except (ValueError, TypeError) as exc:
+                    raise InputDataError(f"{source}: {what} holds unreadable datetimes: "
+                                         f"{exc}") from None
+            t, origin = _datetime_seconds(parsed, source)
+            return t, 0.0, origin
+        try:
+            raw = raw.astype(float)
+        except (ValueError, TypeError):
+            raise InputDataError(f"{source}: {what} is not numeric and not ISO 8601 "
+                                 f"datetimes (first value {first!r})") from None
+    return _numeric_time(raw, unit, source, what)
+
+
 # --------------------------------------------------------------------------- construction
+def _wanted(channels: Iterable[str] | str | None) -> list[str] | None:
+    if channels is None:
+        return None
+    wanted = [channels] if isinstance(channels, str) else list(channels)
+    return [c for c in wanted if c not in _TIME_NAMES]
+
+
 def _build(time: np.ndarray, columns: Mapping[str, np.ndarray], units: Mapping[str, str],
            source: str, attrs: Mapping[str, Any] | None, channels: Iterable[str] | None,
-           rtol: float, regrid: bool) -> xr.Dataset:
-    time = np.asarray(time, dtype=float)
-    dt = _check_time(time, source, rtol)
-    if regrid:
-        # least squares through all printed times: rounding of the endpoints alone would bias dt
-        k = np.arange(time.size, dtype=float)
-        dt, t0 = np.polyfit(k, time, 1)
-        # the fit's round-off (t0 = -3e-14 s for a record printed from 0) must not move
-        # the first sample across a t_min boundary: snap t0 to the printed start
-        if abs(t0 - time[0]) < 1e-6 * abs(dt):
-            t0 = time[0]
-        time = t0 + dt * k
-        dt = float(dt)
+           rtol: float, regrid: bool, *, res: float = 0.0, nan: str = "raise",
+           origin: str | None = None) -> xr.Dataset:
+    time = np.asarray(time)
+    res = max(res, _resolution(time))
+    time = time.astype(float)
+    dt = _check_time(time, source, rtol, res)
+    if regrid or _needs_regrid(dt, res, rtol):
+        # least squares through all stored times: rounding of the endpoints alone would bias dt
+        time, dt = _regrid(time)
     names = list(columns)
-    if channels is not None:
-        wanted = [channels] if isinstance(channels, str) else list(channels)
-        wanted = [c for c in wanted if c not in _TIME_NAMES]
+    wanted = _wanted(channels)
+    if wanted is not None:
         missing = [c for c in wanted if c not in columns]
         if missing:
             raise InputDataError(
@@ -148,29 +384,38 @@ def _build(time: np.ndarray, columns: Mapping[str, np.ndarray], units: Mapping[s
                 f"(available: {', '.join(names)})")
         names = wanted
     data_vars = {}
+    counts: dict[str, int] = {}
     for n in names:
         v = np.asarray(columns[n])
         if v.shape != time.shape:
             raise InputDataError(f"{source}: channel {n!r} has {v.size} samples, "
                                  f"'Time' has {time.size}")
-        _check_values(n, v, time, source)
+        v, count = _check_values(n, v, time, source, nan)
+        if count:
+            counts[n] = count
         data_vars[n] = xr.Variable(("time",), v, {"units": str(units.get(n, ""))})
     all_attrs: dict[str, Any] = {"source": source, "dt": dt}
+    if origin is not None:
+        all_attrs["time_origin"] = origin
     if attrs:
         all_attrs.update(attrs)
+    if nan == "keep":
+        all_attrs["nan_counts"] = counts
     return xr.Dataset(data_vars, coords={"time": ("time", time, {"units": "s"})},
                       attrs=all_attrs)
 
 
 def record_from_arrays(time: np.ndarray, data: Mapping[str, np.ndarray],
                        units: Mapping[str, str] | None = None, *, source: str = "<memory>",
-                       attrs: Mapping[str, Any] | None = None) -> xr.Dataset:
+                       attrs: Mapping[str, Any] | None = None,
+                       nan: str = "raise") -> xr.Dataset:
     """Build a validated record from arrays.
 
     Parameters
     ----------
     time : array_like of shape (n,) (s)
-        Uniformly spaced sample times.
+        Uniformly spaced sample times. Times whose float resolution matters (epoch
+        seconds, float32) are re-gridded to the least-squares ``t0 + k dt``.
     data : mapping of str to array_like of shape (n,)
         Channel name -> values in the units given by `units`.
     units : mapping of str to str, optional
@@ -180,6 +425,8 @@ def record_from_arrays(time: np.ndarray, data: Mapping[str, np.ndarray],
         Provenance written to ``attrs["source"]``.
     attrs : mapping, optional
         Extra dataset attributes.
+    nan : {"raise", "keep"}, optional
+        NaN policy, as in :func:`read_record`.
 
     Returns
     -------
@@ -188,7 +435,9 @@ def record_from_arrays(time: np.ndarray, data: Mapping[str, np.ndarray],
     Raises
     ------
     InputDataError
-        Non-uniform/duplicate time, NaNs, length mismatch.
+        Non-uniform/duplicate time, NaNs (``nan="raise"``), length mismatch.
+    ConfigurationError
+        Unknown `nan` policy.
 
     Examples
     --------
@@ -196,10 +445,11 @@ def record_from_arrays(time: np.ndarray, data: Mapping[str, np.ndarray],
     >>> ds["TTDspFA"].attrs["units"], ds.attrs["dt"]
     ('m', 0.1)
     """
+    _nan_policy(nan)
     u = {n: (units or {}).get(n, CHANNELS[n].units if n in CHANNELS else "") for n in data}
     cols = {n: np.asarray(v) for n, v in data.items()}
-    return _build(np.asarray(time, dtype=float), cols, u, source, attrs, None,
-                  _DT_RTOL_EXACT, regrid=False)
+    return _build(np.asarray(time), cols, u, source, attrs, None,
+                  _DT_RTOL_EXACT, regrid=False, nan=nan)
 
 
 # --------------------------------------------------------------------------- readers
@@ -210,9 +460,46 @@ def _split_header(col: str) -> tuple[str, str | None]:
     return col.strip(), None
 
 
-def _columns_from_table(names: list[str], arrays: list[np.ndarray], unit_row: list[str] | None,
-                        source: str) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, str]]:
-    """Split named columns into time, channels and units (header or unit-row units)."""
+def _is_empty(v: Any) -> bool:
+    """True for a column holding only missing values (NaN, None, empty strings)."""
+    v = np.asarray(v)
+    if v.dtype.kind == "f":
+        return bool(np.isnan(v).all())
+    if v.dtype.kind in "OUST":
+        return all(x is None or (isinstance(x, float) and math.isnan(x))
+                   or (isinstance(x, str) and x.strip() == "") for x in v.ravel())
+    return False
+
+
+def _as_channel(v: Any) -> np.ndarray | None:
+    """A column as a numeric array, or None if it is text, datetime or timedelta."""
+    v = np.asarray(v)
+    if v.dtype.kind in "biufc":
+        return v
+    if v.dtype.kind == "O":
+        try:  # numbers stored as objects (None for missing values)
+            return v.astype(float)
+        except (ValueError, TypeError):
+            return None
+    return None
+
+
+def _columns_from_table(names: list[str], arrays: list[Any], unit_row: list[str] | None,
+                        source: str, channels: Iterable[str] | str | None = None,
+                        ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, str], float,
+                                   str | None]:
+    """Split named columns into time, channels and units (header or unit-row units).
+
+    Returns time (s), channels, units, the time resolution (s) and the ISO time origin
+    (datetime times) or None. Empty unnamed columns are dropped; text/datetime columns
+    are dropped with a :class:`RecordWarning` unless requested in `channels`.
+    """
+    keep = [i for i, (n, a) in enumerate(zip(names, arrays, strict=True))
+            if not (_JUNK_NAME.match(n) and _is_empty(a))]
+    names = [names[i] for i in keep]
+    arrays = [arrays[i] for i in keep]
+    if unit_row is not None:
+        unit_row = [unit_row[i] for i in keep]
     parsed = [_split_header(c) for c in names]
     clean = [p[0] for p in parsed]
     dup = sorted({c for c in clean if clean.count(c) > 1})
@@ -221,27 +508,34 @@ def _columns_from_table(names: list[str], arrays: list[np.ndarray], unit_row: li
     tcol = next((i for i, c in enumerate(clean) if c in _TIME_NAMES), None)
     if tcol is None:
         raise InputDataError(f"{source}: no 'Time' column (columns: {', '.join(clean)})")
-    cols: dict[str, np.ndarray] = {}
-    units: dict[str, str] = {}
     tunit = parsed[tcol][1]
     if unit_row is not None:
         tunit = unit_row[tcol].strip().strip("()[]").strip()
-    tscale = 1.0
-    if tunit:
-        si, tscale = si_conversion(tunit, channel=clean[tcol])
-        if si != "s":
-            raise InputDataError(f"{source}: column {clean[tcol]!r} has unit {tunit!r}, "
-                                 "which is not a time unit (s, ms, min)")
+    t, res, origin = _any_time(arrays[tcol], tunit, source, f"column {clean[tcol]!r}")
+    wanted = _wanted(channels)
+    cols: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
     for i, (name, unit) in enumerate(parsed):
         if i == tcol:
+            continue
+        v = _as_channel(arrays[i])
+        if v is None:
+            dtype = getattr(arrays[i], "dtype", type(arrays[i]))
+            if wanted is not None:
+                if name in wanted:
+                    raise InputDataError(f"{source}: column {name!r} is not numeric "
+                                         f"(dtype {dtype})")
+                continue  # not asked for: nothing to warn about
+            warnings.warn(f"{source}: column {name!r} is not numeric (dtype {dtype}); "
+                          "dropped", RecordWarning, stacklevel=4)
             continue
         if unit_row is not None:
             unit = unit_row[i].strip().strip("()[]").strip()
         if unit is None or unit == "":
             unit = CHANNELS[name].units if name in CHANNELS else ""
-        cols[name] = arrays[i]
+        cols[name] = v
         units[name] = unit
-    return tscale * np.asarray(arrays[tcol], dtype=float), cols, units
+    return t, cols, units, res, origin
 
 
 def _is_number(s: str) -> bool:
@@ -252,7 +546,13 @@ def _is_number(s: str) -> bool:
     return True
 
 
-def _read_csv(path: Path, channels, source: str) -> xr.Dataset:
+def _is_units_row(row: list[str]) -> bool:
+    """A second line is a units row if it holds no number and no date (data rows do)."""
+    fields = [c for c in row if c.strip() != ""]
+    return bool(fields) and not any(_is_number(c) or _ISO_DATE.match(c) for c in fields)
+
+
+def _read_csv(path: Path, channels, source: str, nan: str = "raise") -> xr.Dataset:
     import pandas as pd
 
     with path.open(newline="") as f:
@@ -266,28 +566,31 @@ def _read_csv(path: Path, channels, source: str) -> xr.Dataset:
         header = next(csv.reader([head], delimiter=delim))
         row2 = next(csv.reader([second], delimiter=delim)) if second.strip() else []
     unit_row = None
-    if row2 and not all(_is_number(c) for c in row2 if c.strip() != ""):
+    if row2 and _is_units_row(row2):
         if len(row2) != len(header):
             raise InputDataError(f"{source}: units row has {len(row2)} fields, header "
                                  f"{len(header)}")
         unit_row = row2
     try:
-        df = pd.read_csv(path, sep=delim if delim else r"\s+", header=0,
+        # index_col=False: a trailing separator on the data lines must not turn Time
+        # into the index
+        df = pd.read_csv(path, sep=delim if delim else r"\s+", header=0, index_col=False,
                          skiprows=[1] if unit_row is not None else None)
     except (ValueError, pd.errors.ParserError) as exc:
         raise InputDataError(f"{source}: cannot parse as CSV: {exc}") from None
-    arrays = []
+    arrays: list[Any] = []
     for c in df.columns:
         try:
             arrays.append(df[c].to_numpy(dtype=float))
         except (ValueError, TypeError):
-            raise InputDataError(f"{source}: column {c!r} is not numeric") from None
-    t, cols, units = _columns_from_table([str(c) for c in df.columns], arrays, unit_row, source)
+            arrays.append(df[c].to_numpy())  # text or datetimes: sorted out below
+    t, cols, units, res, origin = _columns_from_table(
+        [str(c) for c in df.columns], arrays, unit_row, source, channels)
     return _build(t, cols, units, source, None, channels, _DT_RTOL_TEXT,
-                  regrid=True)
+                  regrid=True, res=res, nan=nan, origin=origin)
 
 
-def _read_openfast(path: Path, channels, source: str) -> xr.Dataset:
+def _read_openfast(path: Path, channels, source: str, nan: str = "raise") -> xr.Dataset:
     from openfast_io.FAST_output_reader import FASTOutputFile, load_binary_output
 
     try:
@@ -306,13 +609,14 @@ def _read_openfast(path: Path, channels, source: str) -> xr.Dataset:
         raise InputDataError(f"{source}: {len(names)} channel names but data of shape "
                              f"{data.shape}")
     arrays = [data[:, i] for i in range(data.shape[1])]
-    t, cols, u = _columns_from_table(names, arrays, units, source)
+    t, cols, u, res, origin = _columns_from_table(names, arrays, units, source, channels)
     binary = path.suffix.lower() == ".outb" or _looks_binary(path)
     attrs: dict[str, Any] = {}
     if info.get("description"):
         attrs["description"] = str(info["description"]).strip()
     return _build(t, cols, u, source, attrs, channels,
-                  _DT_RTOL_EXACT if binary else _DT_RTOL_TEXT, regrid=not binary)
+                  _DT_RTOL_EXACT if binary else _DT_RTOL_TEXT, regrid=not binary,
+                  res=res, nan=nan, origin=origin)
 
 
 def _looks_binary(path: Path) -> bool:
@@ -329,7 +633,64 @@ def _decode_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _read_netcdf(path: Path, channels, source: str) -> xr.Dataset:
+def _set_time(ds: xr.Dataset, source: str) -> xr.Dataset:
+    """Convert the ``time`` coordinate to float seconds (unit, CF 'since', datetime64).
+
+    Times that are already float seconds are kept as stored (dtype included) unless
+    their float resolution matters (epoch seconds, float32), in which case they are
+    re-gridded to ``t0 + k dt``.
+    """
+    tvar = ds["time"]
+    raw = np.asarray(tvar.values)
+    unit = tvar.attrs.get("units")
+    t, res, origin = _any_time(raw, None if unit is None else str(unit), source,
+                               "variable 'time'")
+    res = max(res, _resolution(raw))
+    dt = _check_time(t, source, _DT_RTOL_EXACT, res)
+    converted = (origin is not None or raw.dtype.kind not in "iuf"
+                 or not np.array_equal(t, raw))
+    if _needs_regrid(dt, res, _DT_RTOL_EXACT):
+        t, dt = _regrid(t)
+        converted = True
+    if converted:
+        attrs = {k: v for k, v in tvar.attrs.items() if k not in ("units", "calendar")}
+        attrs["units"] = "s"
+        ds = ds.assign_coords(time=("time", t, attrs))
+    if origin is not None:
+        ds.attrs["time_origin"] = origin
+    return ds
+
+
+def _finish(ds: xr.Dataset, channels, source: str, nan: str) -> xr.Dataset:
+    """Select channels, apply the NaN policy and set ``source``/``dt``/``nan_counts``."""
+    ds = _set_time(ds, source)
+    if channels is not None:
+        wanted = [channels] if isinstance(channels, str) else list(channels)
+        require_channels(ds, wanted, source=source)
+        ds = ds[wanted]
+    t = np.asarray(ds["time"].values, dtype=float)
+    dt = _check_time(t, source, _DT_RTOL_EXACT, _resolution(ds["time"].values))
+    counts: dict[str, int] = {}
+    cleaned: dict[Any, np.ndarray] = {}
+    for name, var in ds.data_vars.items():
+        if var.dims == ("time",):
+            values = np.asarray(var.values)
+            v, n = _check_values(str(name), values, t, source, nan)
+            if n:
+                counts[str(name)] = n
+            if v is not values:
+                cleaned[name] = v
+    for name, v in cleaned.items():
+        ds[name] = ds[name].copy(data=v)
+    ds.attrs["source"] = source
+    ds.attrs["dt"] = dt
+    ds.attrs.pop("nan_counts", None)
+    if nan == "keep":
+        ds.attrs["nan_counts"] = counts
+    return ds
+
+
+def _read_netcdf(path: Path, channels, source: str, nan: str = "raise") -> xr.Dataset:
     try:
         with xr.open_dataset(path, engine="h5netcdf", decode_times=False,
                              decode_timedelta=False) as f:
@@ -345,16 +706,10 @@ def _read_netcdf(path: Path, channels, source: str) -> xr.Dataset:
     for v in ds.variables.values():
         v.attrs = _decode_attrs(v.attrs)
         v.encoding = {}
-    if channels is not None:
-        wanted = [channels] if isinstance(channels, str) else list(channels)
-        require_channels(ds, wanted, source=source)
-        ds = ds[wanted]
-    ds.attrs["source"] = source
-    ds.attrs["dt"] = check_record(ds, source=source)
-    return ds
+    return _finish(ds, channels, source, nan)
 
 
-def _read_parquet(path: Path, channels, source: str) -> xr.Dataset:
+def _read_parquet(path: Path, channels, source: str, nan: str = "raise") -> xr.Dataset:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -362,29 +717,33 @@ def _read_parquet(path: Path, channels, source: str) -> xr.Dataset:
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as exc:
         raise InputDataError(f"{source}: cannot read as Parquet: {exc}") from None
+
+    def column(i: int | str) -> Any:
+        col = table.column(i)
+        if pa.types.is_timestamp(col.type) and col.type.tz is not None:
+            return col.to_pandas()  # keeps the time zone for time_origin
+        return col.to_numpy()
+
     meta = (table.schema.metadata or {}).get(_PARQUET_KEY)
     if meta is None:
         names = [str(n) for n in table.column_names]
-        arrays = [table.column(i).to_numpy() for i in range(table.num_columns)]
-        t, cols, units = _columns_from_table(names, arrays, None, source)
+        arrays = [column(i) for i in range(table.num_columns)]
+        t, cols, units, res, origin = _columns_from_table(names, arrays, None, source,
+                                                          channels)
         return _build(t, cols, units, source, None, channels,
-                      _DT_RTOL_EXACT, regrid=False)
+                      _DT_RTOL_EXACT, regrid=False, res=res, nan=nan, origin=origin)
     info = json.loads(meta)
     tcol = info["time_column"]
-    t = table.column(tcol).to_numpy()
+    t = column(tcol)
+    if not isinstance(t, np.ndarray):  # tz-aware timestamps
+        t = t.dt.tz_convert("UTC").dt.tz_localize(None).to_numpy()
     cols = {n: table.column(n).to_numpy() for n in table.column_names if n != tcol}
     ds = xr.Dataset(
         {n: xr.Variable(("time",), v, info["var_attrs"].get(n, {})) for n, v in cols.items()},
         coords={"time": ("time", t, info.get("time_attrs", {"units": "s"}))},
         attrs=info["attrs"],
     )
-    if channels is not None:
-        wanted = [channels] if isinstance(channels, str) else list(channels)
-        require_channels(ds, wanted, source=source)
-        ds = ds[wanted]
-    ds.attrs["source"] = source
-    ds.attrs["dt"] = check_record(ds, source=source)
-    return ds
+    return _finish(ds, channels, source, nan)
 
 
 _READERS = {
@@ -397,7 +756,8 @@ _READERS = {
 }
 
 
-def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None) -> xr.Dataset:
+def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None,
+                nan: str = "raise") -> xr.Dataset:
     """Read a time-series record (OpenFAST output, netCDF, Parquet or CSV).
 
     Parameters
@@ -409,6 +769,11 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
         column is required).
     channels : str or iterable of str, optional
         Channels to keep (default: all). ``Time`` is always read.
+    nan : {"raise", "keep"}, optional
+        ``"raise"`` (default): a NaN/inf in a (kept) channel is an error. ``"keep"``:
+        NaN are kept, ±inf in float channels become NaN, and ``attrs["nan_counts"]``
+        gives ``{channel: number of NaN samples}`` for the channels that have any.
+        A non-finite time is an error either way.
 
     Returns
     -------
@@ -418,13 +783,28 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
         OpenFAST files, ``description``. Values in the file's units (use
         :func:`channel_si` for SI).
 
+    Notes
+    -----
+    Time may be stored in s, ms, min, h (header ``Time_[ms]``, units row, netCDF
+    ``units``), as CF ``"<unit> since <date>"``, as datetime64 (Parquet) or as ISO 8601
+    strings (CSV): datetimes and CF times become seconds since the first sample, whose
+    date is kept in ``attrs["time_origin"]`` (ISO 8601). Times whose float resolution
+    matters (epoch seconds, float32) are checked against that resolution and
+    re-gridded to the least-squares ``t0 + k dt``. In tables, empty unnamed columns
+    (trailing separators) are dropped silently, and text or datetime columns other
+    than the time are dropped with a :class:`RecordWarning` (unless requested in
+    `channels`: then they are an error).
+
     Raises
     ------
     FileNotFoundError
         If `path` does not exist.
     InputDataError
         Unknown extension, unreadable file, missing requested channel, NaN/inf in a
-        channel, non-uniform, duplicate or decreasing time.
+        channel (``nan="raise"``), non-uniform, duplicate or decreasing time, a time
+        unit that is not a time, a requested channel that is not numeric.
+    ConfigurationError
+        `nan` is not ``"raise"`` or ``"keep"``.
 
     Examples
     --------
@@ -433,6 +813,7 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
     >>> ds["RtAeroFxh"].attrs["units"]  # doctest: +SKIP
     'N'
     """
+    _nan_policy(nan)
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"record file not found: {p}")
@@ -440,7 +821,7 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
     if reader is None:
         raise InputDataError(f"{p}: unknown record format {p.suffix!r}; expected one of "
                              f"{', '.join(sorted(_READERS))}")
-    return reader(p, channels, str(p))
+    return reader(p, channels, str(p), nan)
 
 
 # --------------------------------------------------------------------------- writer
@@ -486,7 +867,9 @@ def write_record(ds: xr.Dataset, path: str | Path) -> Path:
 
     Values (dtype included), ``units`` and the other variable and dataset attributes
     come back unchanged from :func:`read_record` (``source`` is reset to the new path;
-    in Parquet, array-valued attributes come back as lists).
+    in Parquet, array-valued attributes come back as lists). NaN/inf in channels are
+    written as they are (read them back with ``read_record(..., nan="keep")``); the
+    time axis must be valid.
 
     Parameters
     ----------
@@ -503,12 +886,13 @@ def write_record(ds: xr.Dataset, path: str | Path) -> Path:
     Raises
     ------
     InputDataError
-        Unsupported extension, invalid record, or (Parquet) a variable not on ``time``.
+        Unsupported extension, invalid time axis, a non-numeric channel, or (Parquet) a
+        variable not on ``time``.
     """
     p = Path(path)
     ext = p.suffix.lower()
     src = str(ds.attrs.get("source", "<dataset>"))
-    check_record(ds, source=src)
+    _check_record(ds, src, "keep")  # the time axis must be valid; NaN in channels is stored
     p.parent.mkdir(parents=True, exist_ok=True)
     if ext == ".nc":
         out = ds.copy()
