@@ -296,3 +296,38 @@ def test_model_less_options_are_refused_with_the_cli_names(files: Path):
     assert isinstance(r.exception, ConfigurationError)
     assert "method(s) rls need a tower model" in str(r.exception)
     assert "rotor-ekf runs without one" in str(r.exception)
+
+
+def test_dropouts_in_a_record_are_bridged_and_flagged(files: Path):
+    """NaN gaps: the tower channel is bridged by prediction, the rotor speed held, both
+    flagged in the output; a gap in a channel no estimator uses does not matter."""
+    import xarray as xr
+
+    from towerwind.io import read_record
+
+    runner = CliRunner()
+    _ensure_model(runner, files)
+    ds = read_record(files / "test.nc")
+    t = ds["time"].values
+    gap = (t >= 100.0) & (t < 102.0)
+    d = ds["TTDspFA"].values.copy()
+    d[gap] = np.nan
+    ds["TTDspFA"] = ("time", d, ds["TTDspFA"].attrs)
+    om = ds["RotSpeed"].values.copy()
+    om[5000:5003] = np.nan
+    ds["RotSpeed"] = ("time", om, ds["RotSpeed"].attrs)
+    ds["TTDspSS"] = ("time", np.where(t > 50, np.nan, 0.0), {"units": "m"})
+    write_record(ds, files / "gappy.nc")
+    r = runner.invoke(app, ["estimate", str(files / "gappy.nc"), "--turbine", "windpact-1.5mw",
+                            "--model", str(files / "tower.json"), "--t-min", "30",
+                            "--out", str(files / "gappy_est.nc"), "--json"])
+    assert r.exit_code == 0, r.output
+    out = xr.load_dataset(files / "gappy_est.nc")
+    te = out["time"].values
+    in_gap = (te >= 100.0) & (te < 102.0)
+    assert out["dropout_fused"].values[in_gap].all()
+    assert not out["dropout_fused"].values[te < 99.0].any()
+    assert np.isfinite(out["RtVAvgxh_fused_est"].values[in_gap]).all()
+    assert out["input_dropout"].values.sum() >= 1
+    rep = json.loads(r.stdout[r.stdout.index("{"):])
+    assert rep["methods"]["fused"]["wind_rmse_mps"] < 1.0

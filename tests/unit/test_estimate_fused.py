@@ -286,3 +286,37 @@ def test_thrust_correction_changes_the_thrust_only(fe):
     yh[1500:1520] = y[1499]
     Z = DynamicCorrection.increments(yh[:, None], tc.lags_)
     np.testing.assert_allclose(Fb - Fa, Z @ tc.coef_.ravel(), rtol=1e-9, atol=1e-6)
+
+
+def test_a_stop_restarts_the_filter_as_a_fresh_start(fe):
+    """After a parked stretch the filter restarts from the steady torque balance of the
+    first operating sample: the same as a run started there (no stale pre-stop state)."""
+    m = _model()
+    T = 3000
+    t = np.arange(T) * 0.01
+    rng = np.random.default_rng(7)
+    om = 12.1 + 0.2 * np.sin(2 * np.pi * 0.05 * t)
+    om[1000:1500] = 0.0  # parked for 5 s
+    ds = xr.Dataset({"TTDspFA": ("time", 0.27 + 0.01 * rng.normal(size=T), {"units": "m"}),
+                     "RotSpeed": ("time", om, {"units": "rpm"}),
+                     "BldPitch1": ("time", np.full(T, 6.0), {"units": "deg"}),
+                     "GenTq": ("time", np.full(T, 43.09), {"units": "kN-m"})},
+                    coords={"time": t})
+    est = FusedEstimator(m, "nrel-5mw", surface=fe.surface_).fit()
+    full = est.run(ds)["RtVAvgxh_fused_est"].values
+    tail = est.run(ds.isel(time=slice(1500, None)))["RtVAvgxh_fused_est"].values
+    assert np.all(np.isnan(full[1000:1500]))
+    np.testing.assert_array_equal(full[1500:], tail)
+    # online: a NotOperatingError, then the next operating step restarts the same way
+    from towerwind.exceptions import NotOperatingError
+
+    est.reset()
+    y = ds["TTDspFA"].values
+    for k in range(1000):
+        est.step(y[k], om[k], 6.0, 43.09e3)
+    with pytest.raises(NotOperatingError):
+        est.step(y[1000], 0.0, 6.0, 43.09e3)
+    fresh = FusedEstimator(m, "nrel-5mw", surface=fe.surface_).fit()
+    a = [est.step(y[k], om[k], 6.0, 43.09e3) for k in range(1500, 1600)]
+    b = [fresh.step(y[k], om[k], 6.0, 43.09e3) for k in range(1500, 1600)]
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)

@@ -68,6 +68,7 @@ def register(app: typer.Typer) -> None:
         from towerwind.estimate.inverse_aero import AeroSurface
         from towerwind.estimate.peers import PEERS
         from towerwind.estimate.pipeline import (
+            bridge_input_dropouts,
             calibrate,
             check_scoring_window,
             estimate_record,
@@ -82,11 +83,13 @@ def register(app: typer.Typer) -> None:
         bad = [b for b in (baseline or []) if b not in PEERS]
         if bad:
             raise ConfigurationError(f"--baseline {bad[0]!r}: choose from {', '.join(PEERS)}")
-        ds = read_record(data)
+        ds = read_record(data, nan="keep")
         check_scoring_window(ds, t_min)  # before the work, not after it
-        ds_full = ds
         t = load_turbine(turbine)
         tm = TowerModel.load(model) if model is not None else None
+        # dropouts: tower channels bridged by prediction, operating inputs held; flagged
+        ds = bridge_input_dropouts(ds, keep=tuple(tm.output_names) if tm is not None else ())
+        ds_full = ds
         if tm is not None:
             # a model identified on decimated data (identify's default) runs on the record
             # taken at the model's rate: every k-th sample, as a controller calling step()
@@ -111,7 +114,8 @@ def register(app: typer.Typer) -> None:
         cal = None
         cal_source = "none"
         if calibration_record is not None and not no_calibration:
-            cal_ds = read_record(calibration_record)
+            # unused channels may have gaps; calibrate() refuses them in what it uses
+            cal_ds = read_record(calibration_record, nan="keep")
             if tm is not None:
                 cal_ds = record_at_dt(cal_ds, tm.dt)
             # the thesis KF + RLS and the augmented KF are tuned on the same record

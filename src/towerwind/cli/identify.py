@@ -75,7 +75,7 @@ def register(app: typer.Typer) -> None:
                 order_arg = int(order)
             except ValueError:
                 raise InputDataError(f"--order {order!r}: expected 'auto' or an integer") from None
-        ds = read_record(data)
+        ds = read_record(data, nan="keep")  # gaps in unused channels do not matter
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             model = identify_tower(ds, input=input_arg, output=output, method=method,
@@ -92,7 +92,7 @@ def register(app: typer.Typer) -> None:
                 return u, y, info, float(np.mean(model.vaf(u, y)))
 
             u_tr, y_tr, info_tr, vaf_train = scored(ds)
-            val = [(p, *scored(read_record(p))) for p in (validate or [])]
+            val = [(p, *scored(read_record(p, nan="keep"))) for p in (validate or [])]
             operating = None
             if operating_input.lower() != "none" and operating_input in ds.data_vars:
                 operating = operating_modes(ds, model, wind_channel=operating_input,

@@ -467,6 +467,8 @@ class FusedEstimator:
             Rotor speed <= 0 (parked or idling).
         """
         if not rotor_speed_rpm > 0:
+            # the next operating sample restarts the filter (see run)
+            self._start_pending = True
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
                                     "needs an operating rotor (> 0 rpm)")
         if self._start_pending:
@@ -523,15 +525,28 @@ class FusedEstimator:
         U = np.empty(T)
         F = np.empty(T)
         fl = np.zeros(T, dtype=np.int64)
-        kn.fused_run(self._const, self._work, np.ascontiguousarray(om), Ys,
-                     np.ascontiguousarray(pit), np.ascontiguousarray(qg), U, F, fl)
+        om = np.ascontiguousarray(om)
+        pit = np.ascontiguousarray(pit)
+        qg = np.ascontiguousarray(qg)
         notop = ~(om > 1e-3)
+        # after a stop (parked, idling) the filter restarts from the steady torque balance
+        # of the first operating sample, as at the record's start: its state from before
+        # the stop says nothing about the wind after it
+        k = np.flatnonzero(~notop[1:] & notop[:-1]) + 1
+        for a, b in zip(np.r_[0, k], np.r_[k, T], strict=True):
+            if a > 0:
+                self._start(float(om[a]), float(pit[a]), float(qg[a]))
+            kn.fused_run(self._const, self._work, om[a:b], Ys[a:b], pit[a:b], qg[a:b],
+                         U[a:b], F[a:b], fl[a:b])
         long_name = "fused rotor+tower wind"
         if self.correction_ is not None:
             self.correction_.check_pitch_activity(
                 pit, float(np.median(np.diff(ds["time"].values))),
                 source=str(ds.attrs.get("source", "record")))
-            U = self.correction_.predict(U, np.column_stack([U, om, pit]))
+            # no increments across a stop: NaN inputs are skipped by the correction
+            U[notop] = np.nan
+            U = self.correction_.predict(U, np.column_stack([U, np.where(notop, np.nan, om),
+                                                             pit]))
             # thrust: calibrated BEM at the corrected wind
             Q = np.empty(T)
             kn.aero_loads_run(self._ab, np.ascontiguousarray(U), np.ascontiguousarray(om),

@@ -84,6 +84,18 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     -------
     Calibration
     """
+    used = [wind_channel, "RtAeroFxh", "RtAeroMxh", "RotSpeed", "BldPitch1", "GenTq"]
+    if model is not None:
+        used += list(TowerModel.load(model).output_names)
+    t_rec = np.asarray(ds["time"].values, float)
+    for ch in dict.fromkeys(used):
+        if ch in ds and np.issubdtype(ds[ch].dtype, np.floating):
+            bad = ~np.isfinite(ds[ch].values)
+            if bad.any():
+                raise InputDataError(
+                    f"{ds.attrs.get('source', 'record')}: calibration needs gap-free channels; "
+                    f"{ch} has {int(bad.sum())} NaN samples (first at t = "
+                    f"{t_rec[int(np.argmax(bad))]:.6g} s): cut the record to a gap-free stretch")
     if turbine is not None:
         from towerwind.turbine import Turbine, load_turbine
 
@@ -206,7 +218,7 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
         from towerwind.pipeline import record_at_dt
 
         try:
-            ds = read_record(src)
+            ds = read_record(src, nan="keep")
         except Exception:
             return None, "none"
         if wind_channel not in ds or any(ch not in ds for ch in tm.output_names):
@@ -315,6 +327,61 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
                 raise InputDataError(
                     f"{src}: {ch} averages {m:.4g} (SI), {abs(m / o):.3g}x the model's "
                     f"identification record ({o:.4g}): wrong units (e.g. mm labelled m)?")
+
+
+#: Operating inputs whose dropouts (NaN) an estimate bridges by holding the last value.
+HELD_INPUTS: tuple[str, ...] = ("RotSpeed", "BldPitch1", "GenTq")
+
+
+def bridge_input_dropouts(ds: xr.Dataset, *, hold: tuple[str, ...] = HELD_INPUTS,
+                          keep: tuple[str, ...] = ()) -> xr.Dataset:
+    """A record with NaN dropouts made ready for estimation (read with ``nan="keep"``).
+
+    The operating inputs ``hold`` (rotor speed, pitch, generator torque) are held at
+    their last finite value (the first one before it), and the samples are flagged in
+    ``input_dropout``. The tower channels ``keep`` keep their NaN: the estimators bridge
+    them by prediction and flag them (``dropout_<method>``). Truth channels keep theirs
+    (the metrics skip them). Any other channel with NaN is dropped: it is not used.
+
+    Raises
+    ------
+    InputDataError
+        A held input or a tower channel without a single finite sample.
+    """
+    src = ds.attrs.get("source", "record")
+    out = ds.copy()
+    flag = np.zeros(ds.sizes["time"], bool)
+    notes = []
+    truth = ("RtAeroFxh", "RtAeroMxh", "RtVAvgxh", "Wind1VelX")
+    for name in list(out.data_vars):
+        v = out[name]
+        if v.dims != ("time",) or not np.issubdtype(v.dtype, np.floating):
+            continue
+        bad = ~np.isfinite(v.values)
+        if not bad.any():
+            continue
+        if name in hold or name in keep:
+            if bad.all():
+                raise InputDataError(f"{src}: channel {name!r} has no finite sample")
+            notes.append(f"{name} {int(bad.sum())}")
+        if name in hold:
+            x = v.values.copy()
+            idx = np.where(~bad, np.arange(x.size), -1)
+            np.maximum.accumulate(idx, out=idx)
+            first = int(np.argmax(~bad))
+            idx[idx < 0] = first
+            out[name] = ("time", x[idx], v.attrs)
+            flag |= bad
+        elif name not in keep and name not in truth:
+            out = out.drop_vars(name)
+    if notes:
+        warnings.warn(f"{src}: dropouts (NaN samples) in {', '.join(notes)}: the operating "
+                      "inputs are held at their last value, the tower channels bridged by "
+                      "prediction; both are flagged", stacklevel=2)
+    if flag.any():
+        out["input_dropout"] = ("time", flag, {"long_name": "operating input held (NaN)"})
+    out.attrs.pop("nan_counts", None)
+    return out
 
 
 def check_scoring_window(ds: xr.Dataset, t_min: float, *, wind_truth: str = "RtVAvgxh",
@@ -488,7 +555,8 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
             out[f"{ch}_measured"] = ("time", Y[:, i], {"units": {"TTDspFA": "m",
                                                                  "YawBrTAxp": "m/s^2",
                                                                  "TwrBsMyt": "N m"}.get(ch, "")})
-    for ch in ("RotSpeed", "BldPitch1", "GenTq", "RtAeroFxh", "RtVAvgxh", "Wind1VelX"):
+    for ch in ("RotSpeed", "BldPitch1", "GenTq", "RtAeroFxh", "RtVAvgxh", "Wind1VelX",
+               "input_dropout"):
         if ch in ds:
             out[ch] = ds[ch]
     for meth in methods:

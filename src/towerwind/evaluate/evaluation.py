@@ -170,7 +170,7 @@ def read_estimates(path) -> xr.Dataset:
     else:
         from towerwind.io import read_record
 
-        ds = read_record(path)
+        ds = read_record(path, nan="keep")  # estimates are NaN where not operating
     if "time" not in ds.coords:
         raise InputDataError(f"{path}: no 'time' coordinate")
     ds.attrs.setdefault("source", str(path))
