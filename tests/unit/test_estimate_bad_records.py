@@ -104,3 +104,19 @@ def test_a_window_too_short_for_the_low_band_gives_nan_not_an_error():
     with pytest.warns(UserWarning, match="too short for coherence_low"):
         res = score(out, ds, t_min=60.0)
     assert np.isnan(res["x"]["coherence_low"]) and np.isfinite(res["x"]["wind_rmse_mps"])
+
+
+def test_identification_names_a_gap_in_the_channels_it_uses():
+    from towerwind.sysid import tower_signals
+
+    n = 3000
+    t = np.arange(n) * 0.01
+    y = 0.27 + 0.01 * np.sin(t)
+    y[2000:2010] = np.nan
+    ds = xr.Dataset({"RtAeroFxh": ("time", 4e5 + 1e4 * np.sin(t), {"units": "N"}),
+                     "TTDspFA": ("time", y, {"units": "m"}),
+                     "TTDspSS": ("time", np.full(n, np.nan), {"units": "m"})},  # unused
+                    coords={"time": t}, attrs={"source": "gap.nc"})
+    with pytest.raises(InputDataError, match=r"gap.nc: TTDspFA has 10 NaN samples .* t = 20 s"):
+        tower_signals(ds, t_min=0.0)
+    tower_signals(ds, t_min=0.0, t_max=19.0)  # the stretch before the gap is fine

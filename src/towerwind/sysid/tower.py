@@ -179,6 +179,16 @@ def tower_signals(ds: xr.Dataset, *, input: str | Sequence[str] = "RtAeroFxh",
     y = channel_si(ds, output)
     y_units = si_conversion(ds[output].attrs.get("units", "-"), channel=output)[0]
     t = ds["time"].values
+    for nm, v in ((in_name, u), (output, y)):
+        bad = ~np.isfinite(np.asarray(v, float))
+        if bad.ndim > 1:
+            bad = bad.any(axis=1)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise InputDataError(
+                f"{ds.attrs.get('source', '<dataset>')}: {nm} has {int(bad.sum())} NaN samples "
+                f"in {t[0]:.6g}-{t[-1]:.6g} s (first at t = {t[k]:.6g} s): identification "
+                "needs a gap-free stretch; pick one with --t-min/--t-max")
     info = {"source": str(ds.attrs.get("source", "<dataset>")), "input": in_name,
             "output": output, "input_units": u_units, "output_units": y_units,
             "t_range": [float(t[0]), float(t[-1])], "samples": int(t.size)}
