@@ -6,6 +6,92 @@ from pathlib import Path
 
 import typer
 
+from towerwind.exceptions import InputDataError
+
+#: a wind field may miss the rotor disc by this fraction of R (grid rounding)
+_COVER_RTOL = 0.01
+#: relative hub-height difference between field and turbine that is refused
+_HUB_RTOL = 0.02
+
+
+def _attr_float(ds, *names):
+    for nm in names:
+        v = ds.attrs.get(nm)
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            continue
+        if f == f:  # not NaN
+            return f
+    return None
+
+
+def check_estimate_turbine(ds, turbine, record) -> None:
+    """Refuse ``turbine`` when it is not the turbine the estimates were made for.
+
+    The estimate file's ``attrs["turbine"]`` (name) and, when present,
+    ``attrs["turbine_fingerprint"]`` (JSON) are compared physically as for tower
+    models (:func:`towerwind.turbine.identity.same_turbine`: radius, hub height, rated
+    power and speed within 2 %, blade count).
+    """
+    from towerwind.turbine.identity import candidate_fingerprints, same_turbine
+
+    name = ds.attrs.get("turbine")
+    fp = ds.attrs.get("turbine_fingerprint")
+    if not name and fp is None:
+        return
+    same, reason = same_turbine(name, turbine, fingerprint_a=fp)
+    if same:
+        return
+    if reason:
+        why = f": {reason}"
+    elif fp is None and not candidate_fingerprints(name):
+        why = (f"; {record} names its turbine only, and {name!r} is neither a built-in "
+               "turbine nor a turbine loaded here, so the two cannot be compared "
+               "physically: pass the --turbine given to `towerwind estimate`, or omit "
+               "--turbine and give --rotor-radius, --hub-height and --n-blades")
+    else:
+        why = ""
+    raise InputDataError(f"{record} holds estimates for turbine {str(name)!r}, not "
+                         f"{turbine.name!r} (--turbine){why}")
+
+
+def check_field_covers_rotor(wind_field, field, rotor_radius, hub_height, *,
+                             check_hub: bool = True) -> None:
+    """Refuse a wind field whose grid does not cover the rotor disc (or another hub).
+
+    The maps and the rotor-plane mean use the grid points inside the rotor circle
+    (radius R about y = 0, z = hub height): a grid smaller than the disc would
+    silently average a part of it only. With ``check_hub`` a field generated for
+    another hub height (its ``hub_height`` attribute, 2 %) is refused too.
+    """
+    if rotor_radius is None or hub_height is None:
+        return
+    R, zh = float(rotor_radius), float(hub_height)
+    y = wind_field["y"].values
+    z = wind_field["z"].values
+    ylo, yhi, zlo, zhi = float(y.min()), float(y.max()), float(z.min()), float(z.max())
+    short = {"left (y)": ylo - (-R), "right (y)": R - yhi,
+             "bottom (z)": zlo - (zh - R), "top (z)": (zh + R) - zhi}
+    bad = {k: v for k, v in short.items() if v > _COVER_RTOL * R}
+    if bad:
+        by = ", ".join(f"{v:.3g} m at the {k}" for k, v in bad.items())
+        raise InputDataError(
+            f"wind field {field} (y {ylo:.4g}..{yhi:.4g} m, z {zlo:.4g}..{zhi:.4g} m) does "
+            f"not cover the rotor disc (R = {R:.4g} m at hub height {zh:.4g} m: y "
+            f"{-R:.4g}..{R:.4g} m, z {zh - R:.4g}..{zh + R:.4g} m); short by {by}. Is it "
+            "the field of this turbine's simulation?")
+    fh = wind_field.attrs.get("hub_height")
+    try:
+        fh = float(fh)
+    except (TypeError, ValueError):
+        return
+    if check_hub and fh == fh and abs(fh - zh) > _HUB_RTOL * max(fh, zh):
+        raise InputDataError(
+            f"wind field {field} was generated for hub height {fh:.4g} m, but the "
+            f"turbine's hub is at {zh:.4g} m: is it the field of this turbine's "
+            "simulation? (an explicit --hub-height is not checked)")
+
 
 def register(app: typer.Typer) -> None:
     @app.command("evaluate")
@@ -30,18 +116,30 @@ def register(app: typer.Typer) -> None:
         n_blades: int = typer.Option(None, "--n-blades", help="Number of blades (default 3)"),
     ) -> None:
         """Compare every *_est variable with its truth; write PNGs, summary.json, report.html."""
-        from towerwind.evaluate import evaluate_record, read_estimates
+        from towerwind.evaluate import as_wind_field, evaluate_record, read_estimates
 
+        ds = read_estimates(record)
+        explicit_hub = hub_height is not None
         if turbine is not None:
             from towerwind.turbine import load_turbine
 
-            rotor = load_turbine(turbine).rotor
+            t = load_turbine(turbine)
+            check_estimate_turbine(ds, t, record)
+            rotor = t.rotor
             rotor_radius = rotor.tip_radius if rotor_radius is None else rotor_radius
             hub_height = rotor.hub_height if hub_height is None else hub_height
             n_blades = rotor.n_blades if n_blades is None else n_blades
-        ds = read_estimates(record)
+        wind_field = None
+        if field is not None:
+            wind_field = as_wind_field(field)
+            check_field_covers_rotor(
+                wind_field, field,
+                rotor_radius if rotor_radius is not None
+                else _attr_float(ds, "rotor_radius", "tip_radius"),
+                hub_height if hub_height is not None else _attr_float(ds, "hub_height"),
+                check_hub=not explicit_hub)
         summary = evaluate_record(
-            ds, out, field=field, rotor_radius=rotor_radius, hub_height=hub_height,
+            ds, out, field=wind_field, rotor_radius=rotor_radius, hub_height=hub_height,
             t_min=t_min, rotor_speed_rpm=rotor_speed_rpm, n_blades=n_blades,
             tower_fa_hz=tower_fa_hz, blade_hz=blade_hz,
             report_title=f"towerwind evaluation of {record.name}",

@@ -6,6 +6,20 @@ from pathlib import Path
 
 import typer
 
+_CONTROLLER_HELP = ("Take the controller from this turbine (built-in name or .yaml): for "
+                    "decks whose controller is a DLL (e.g. the NREL 5MW DISCON)")
+
+
+def _load(turbine: str, controller: str | None):
+    from towerwind.turbine import load_turbine
+
+    if controller is None:
+        return load_turbine(turbine)
+    ctrl = load_turbine(controller).controller
+    if Path(turbine).suffix.lower() == ".fst":
+        return load_turbine(turbine, controller=ctrl)
+    return load_turbine(turbine).replace(controller=ctrl)
+
 
 def register(app: typer.Typer) -> None:
     sub = typer.Typer(help="Turbine descriptions: list built-ins, show, export to YAML.",
@@ -20,11 +34,12 @@ def register(app: typer.Typer) -> None:
             typer.echo(n)
 
     @sub.command("show")
-    def show(turbine: str = typer.Argument(..., help="Built-in name, .yaml or .fst")) -> None:
+    def show(
+        turbine: str = typer.Argument(..., help="Built-in name, .yaml or .fst"),
+        controller: str = typer.Option(None, "--controller", help=_CONTROLLER_HELP),
+    ) -> None:
         """Print the main properties of a turbine."""
-        from towerwind.turbine import load_turbine
-
-        t = load_turbine(turbine)
+        t = _load(turbine, controller)
         r = t.rotor
         c = t.controller
         typer.echo(f"{t.name}: {t.description}")
@@ -33,17 +48,22 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"  rated: {c.rated_power / 1e6:.3g} MW at {c.rated_rotor_speed_rpm:.4g} rpm")
         typer.echo(f"  tower: {t.tower.height:g} m, {t.tower.mass / 1e3:.1f} t; tower-top mass "
                    f"{t.tower_top_mass / 1e3:.1f} t")
+        if controller is not None:
+            typer.echo(f"  controller: from {controller}")
 
     @sub.command("export")
     def export(
         turbine: str = typer.Argument(..., help="Built-in name, .yaml or .fst"),
         out: Path = typer.Option(..., "--out", help="YAML file to write"),
+        controller: str = typer.Option(None, "--controller", help=_CONTROLLER_HELP),
     ) -> None:
         """Write a turbine as an editable YAML description (e.g. convert an OpenFAST deck)."""
-        from towerwind.turbine import load_turbine, write_turbine_yaml
+        from towerwind.turbine import write_turbine_yaml
 
-        write_turbine_yaml(load_turbine(turbine), out,
-                           header=f"towerwind turbine description exported from {turbine}")
+        header = f"towerwind turbine description exported from {turbine}"
+        if controller is not None:
+            header += f"\ncontroller section taken from {controller}: check it against the deck"
+        write_turbine_yaml(_load(turbine, controller), out, header=header)
         typer.echo(f"wrote {out}")
 
     app.add_typer(sub, name="turbine")

@@ -247,18 +247,40 @@ class TowerModel:
             return self.K @ self.innovation_cov @ self.K.T
         return 1e-4 * (self.B @ self.B.T) + 1e-12 * np.eye(self.n_states)
 
-    def check_compatible(self, *, dt: float | None = None, turbine: str | None = None,
+    def check_compatible(self, *, dt: float | None = None, turbine: Any = None,
                          source: str = "record") -> None:
-        """Refuse a record of another sample rate or turbine (ModelError naming both)."""
+        """Refuse a record of another sample rate or turbine (ModelError naming both).
+
+        ``turbine`` is a :class:`~towerwind.turbine.Turbine` or a turbine name. The
+        model's turbine fingerprint (``meta["provenance"]["turbine_fingerprint"]``,
+        written by ``identify_tower``) is compared with the turbine's: rotor radius,
+        hub height, rated power and speed within 2 %, same blade count, whatever the
+        two are called (see :func:`towerwind.turbine.identity.same_turbine`). Models
+        without a fingerprint compare names; a built-in name and a deck or YAML with
+        that built-in's fingerprint are the same turbine.
+        """
         where = self.source or "tower model"
         if dt is not None and abs(dt - self.dt) > 1e-6 * self.dt:
             raise ModelError(f"{where} was identified at dt={self.dt:g} s but {source} has "
                              f"dt={dt:g} s; identify a model at the record's sample rate")
-        if turbine is not None and self.turbine is not None:
-            a, b = _norm(self.turbine), _norm(turbine)
-            if a and b and a != b:
-                raise ModelError(f"{where} belongs to turbine {self.turbine!r}, not "
-                                 f"{turbine!r} ({source})")
+        prov = self.meta.get("provenance") if isinstance(self.meta, dict) else None
+        fp = prov.get("turbine_fingerprint") if isinstance(prov, dict) else None
+        if fp is None and isinstance(self.meta, dict):
+            fp = self.meta.get("turbine_fingerprint")
+        fp = fp if isinstance(fp, dict) and fp else None
+        if turbine is None or (self.turbine is None and fp is None):
+            return
+        if isinstance(turbine, str) and not _norm(turbine):
+            return
+        from towerwind.turbine.identity import same_turbine
+
+        same, reason = same_turbine(self.turbine, turbine, fingerprint_a=fp)
+        if same:
+            return
+        other = getattr(turbine, "name", turbine)
+        why = f": {reason}" if reason else ""
+        raise ModelError(f"{where} belongs to turbine {self.turbine!r}, not "
+                         f"{str(other)!r} ({source}){why}")
 
     # -------------------------------------------------------------- builders
     @classmethod
@@ -391,7 +413,11 @@ class TowerModel:
 
 
 def _norm(name: str) -> str:
-    return "".join(ch for ch in str(name).lower() if ch.isalnum())
+    """Turbine name key: case and punctuation ignored, a file path reduced to its stem."""
+    s = str(name).strip()
+    if Path(s).suffix.lower() in (".fst", ".yaml", ".yml"):
+        s = Path(s).stem
+    return "".join(ch for ch in s.lower() if ch.isalnum())
 
 
 def _modal_matrices(f_hz: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray]:

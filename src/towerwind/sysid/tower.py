@@ -236,18 +236,29 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
         raise InputDataError(f"decimate must be a positive integer (1 = none), got {decimate!r}")
     u, y, dt, info = tower_signals(ds, input=input, output=output, t_min=t_min, t_max=t_max,
                                    turbine=turbine, wind_channel=wind_channel)
-    tname = None
-    if turbine is not None:
-        tname = turbine if isinstance(turbine, str) else getattr(turbine, "name", str(turbine))
-    elif ds.attrs.get("turbine"):
+    from towerwind.turbine.identity import turbine_identity
+
+    # the loaded turbine's name and physical fingerprint (not the --turbine string, a
+    # path): an estimator refuses the model for a physically different turbine and
+    # accepts any deck/YAML/built-in of the same one
+    tname, tfp = turbine_identity(turbine)
+    if turbine is None and ds.attrs.get("turbine"):
         # records written by towerwind.sim name their turbine: keep it, so an estimator
         # for another turbine refuses the model
+        # (a name only: its fingerprint when the name is unambiguous in this process
+        # or a built-in, see towerwind.turbine.identity.candidate_fingerprints)
+        from towerwind.turbine.identity import candidate_fingerprints
+
         tname = str(ds.attrs["turbine"])
+        cands = candidate_fingerprints(tname)
+        tfp = cands[0] if len(cands) == 1 else None
     meta = {"provenance": {"source": info["source"], "channels":
                            {"input": info["input"], "output": info["output"]},
                            "t_range": info["t_range"], "decimate": int(decimate),
                            "turbine": str(tname) if tname is not None else None,
                            "record_dt": dt, "sample_rate_hz": 1.0 / (dt * decimate)}}
+    if tfp is not None:
+        meta["provenance"]["turbine_fingerprint"] = tfp
     if feedthrough is None:
         feedthrough = info["output_units"] != "m"
     in_names = [info["input"]] if isinstance(info["input"], str) else info["input"]

@@ -656,6 +656,16 @@ class Turbine(_Frozen):
                                "air (expected ~1.0-1.4)")
         _set(self, "aero_options", dict(self.aero_options))
 
+    def fingerprint(self) -> dict[str, float]:
+        """Physical identity: blades, tip radius, hub height, rated power and speed.
+
+        See :mod:`towerwind.turbine.identity`; two turbines agreeing within 2 % are
+        the same turbine whatever their names.
+        """
+        from towerwind.turbine.identity import turbine_fingerprint
+
+        return turbine_fingerprint(self)
+
     @property
     def rotor_mass(self) -> float:
         """Hub + blade mass (kg), blades from the blade structure when known."""

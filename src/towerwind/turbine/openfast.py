@@ -11,9 +11,12 @@ What is taken from where:
 - AeroDyn15 and its blade file: aerodynamic stations (BlSpn, BlChord, BlTwist,
   BlAFID), air density, BEM options; airfoil polars from the AeroDyn airfoil files.
 - ServoDyn: generator efficiency and, for the simple variable-speed law
-  (VSContrl=1), the torque law. Pitch gains come from ``pitch.ipt``
-  (PitchCntrl_ACH, PCMode=3) when present, or from a ROSCO ``DISCON.IN``;
-  otherwise the caller must supply a controller (``controller=`` argument).
+  (VSContrl=1), the torque law. Pitch gains come from ``pitch.ipt`` next to the
+  deck (PitchCntrl_ACH, PCMode=3; also for a pitch DLL, PCMode=5, with a warning);
+  otherwise the caller must supply a controller (``controller=`` argument, or from
+  the CLI ``towerwind turbine export DECK.fst --controller nrel-5mw --out t.yaml``).
+  ServoDyn's ``DLL_InFile`` is never needed: when openfast-io cannot parse it as a
+  ROSCO ``DISCON.IN`` (e.g. a PRBS pitch table) the deck is read without it.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import io
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +42,11 @@ from towerwind.turbine.model import (
     Turbine,
 )
 
-__all__ = ["read_openfast_deck", "read_pitch_ipt"]
+__all__ = ["TurbineWarning", "read_openfast_deck", "read_pitch_ipt"]
+
+
+class TurbineWarning(UserWarning):
+    """A turbine description was built on an assumption (named in the message)."""
 
 
 def _read_fst(path: Path) -> dict[str, Any]:
@@ -49,6 +57,20 @@ def _read_fst(path: Path) -> dict[str, Any]:
     reader = InputReader_OpenFAST()
     reader.FAST_InputFile = path.name
     reader.FAST_directory = str(path.parent)
+    discon_error: list[str] = []
+    read_discon = reader.read_DISCON_in
+
+    def _read_discon_tolerant() -> None:
+        # openfast-io parses ServoDyn's DLL_InFile as a ROSCO DISCON.IN whenever ROSCO is
+        # installed; a DLL's own input file (e.g. a PRBS pitch table) is not one. The
+        # controller gains are never taken from it here, so read the deck without it.
+        try:
+            read_discon()
+        except Exception as exc:  # openfast-io/ROSCO raise bare exceptions
+            reader.fst_vt.pop("DISCON_in", None)
+            discon_error.append(f"{type(exc).__name__}: {exc}")
+
+    reader.read_DISCON_in = _read_discon_tolerant
     sink = io.StringIO()
     try:
         with contextlib.redirect_stdout(sink):
@@ -57,6 +79,8 @@ def _read_fst(path: Path) -> dict[str, Any]:
         raise TurbineError(f"{path}: a file referenced by the deck is missing ({exc})") from exc
     except Exception as exc:  # openfast-io raises bare exceptions on bad decks
         raise TurbineError(f"{path}: openfast-io could not read the deck ({exc})") from exc
+    if discon_error:
+        reader.fst_vt["_discon_error"] = discon_error[0]
     return reader.fst_vt
 
 
@@ -277,6 +301,31 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
     )
 
 
+def _controller_hint(p: Path) -> str:
+    return (
+        "Give the controller yourself: in Python read_openfast_deck(..., controller=...) "
+        "(e.g. load_turbine('nrel-5mw').controller); from the command line export the deck "
+        f"with another turbine's controller, `towerwind turbine export {p} --controller "
+        "nrel-5mw --out turbine.yaml` (a built-in name or a turbine .yaml), check/edit the "
+        "controller section of turbine.yaml, and pass --turbine turbine.yaml."
+    )
+
+
+def _dll_note(srv: dict[str, Any], v: dict[str, Any]) -> str:
+    dll = srv.get("DLL_FileName")
+    infile = srv.get("DLL_InFile")
+    note = ""
+    if dll:
+        note += f" DLL_FileName={Path(str(dll)).name!r}"
+    if infile and Path(str(infile)).name.lower() != "unused":
+        note += f", DLL_InFile={Path(str(infile)).name!r}"
+        if v.get("_discon_error"):
+            note += " (not a ROSCO DISCON.IN; not used)"
+        elif v.get("DISCON_in"):
+            note += " (a ROSCO DISCON.IN, whose gains towerwind does not read)"
+    return note
+
+
 def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain) -> Controller:
     srv = v["ServoDyn"]
     vs = int(srv.get("VSContrl", 0))
@@ -284,9 +333,8 @@ def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain) -> Control
     gen_eff = dt.generator_efficiency
     if vs != 1:
         raise TurbineError(
-            f"{p}: ServoDyn VSContrl={vs} (torque from a DLL); its gains cannot be read from the "
-            "deck. Pass controller=... (e.g. load_turbine('nrel-5mw').controller) or use the "
-            "built-in turbine file."
+            f"{p}: ServoDyn VSContrl={vs} (torque from a DLL:{_dll_note(srv, v)}); its gains "
+            f"cannot be read from the deck. {_controller_hint(p)}"
         )
     rated_gen_rpm = float(srv["VS_RtGnSp"])
     rated_tq = float(srv["VS_RtTq"])
@@ -294,7 +342,15 @@ def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain) -> Control
     slip = float(srv["VS_SlPc"])
     kw: dict[str, Any] = {}
     ipt = p.parent / "pitch.ipt"
-    if pc == 3 and ipt.is_file():
+    if pc == 5 and ipt.is_file():
+        # pitch from a Bladed-style DLL, with OpenFAST's PitchCntrl_ACH input next to
+        # the deck (e.g. a DLL wrapping PitchCntrl_ACH plus a perturbation): take the
+        # gains from it, and say so
+        warnings.warn(
+            f"{p}: ServoDyn PCMode=5 (pitch from a DLL:{_dll_note(srv, v)}); pitch gains "
+            f"taken from {ipt.name} next to the deck (the PitchCntrl_ACH input), assuming "
+            "the DLL applies it", TurbineWarning, stacklevel=3)
+    if pc in (3, 5) and ipt.is_file():
         g = read_pitch_ipt(ipt)
         kw = {
             "rated_rotor_speed_rpm": g["set_point_rpm"],
@@ -309,8 +365,10 @@ def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain) -> Control
             "dt": g["dt"],
         }
     else:
+        dll = _dll_note(srv, v) if pc == 5 else ""
         raise TurbineError(
-            f"{p}: pitch control PCMode={pc} without a readable pitch.ipt; pass controller=..."
+            f"{p}: pitch control PCMode={pc}{' (DLL:' + dll + ')' if dll else ''} without a "
+            f"readable pitch.ipt next to the deck. {_controller_hint(p)}"
         )
     mech = rated_tq * rated_gen_rpm * np.pi / 30.0
     return Controller(
