@@ -103,7 +103,7 @@ def register(app: typer.Typer) -> None:
                                      f"--output {measurement})")
         if tm is not None:
             # before any calibration: another turbine's model must not get that far
-            tm.check_compatible(turbine=t.name, source=f"--turbine {turbine}")
+            tm.check_compatible(turbine=t, source=f"--turbine {turbine}")
         if tm is not None and measurement is not None and measurement not in tm.output_names:
             raise ConfigurationError(f"--measurement {measurement} but the model {model} has "
                                      f"output(s) {list(tm.output_names)}")

@@ -117,7 +117,7 @@ def register(app: typer.Typer) -> None:
                 typer.secho(f"warning: no calibration stored: {exc}", fg=typer.colors.YELLOW,
                             err=True)
             else:
-                store_calibration(model, calibration, record=str(data), turbine=t_obj.name)
+                store_calibration(model, calibration, record=str(data), turbine=t_obj)
         elif calibrate_ and tname:
             typer.secho(f"note: no calibration stored: {data} has no wind reference channel "
                         f"{wind_channel!r} (pass --wind-channel, e.g. a lidar's rotor "

@@ -306,7 +306,7 @@ class FusedEstimator:
             raise ConfigurationError("FusedEstimator needs a tower model and a turbine")
         m = TowerModel.load(self.model)
         t = self.turbine if isinstance(self.turbine, Turbine) else load_turbine(self.turbine)
-        m.check_compatible(turbine=t.name, source=f"turbine {t.name!r}")
+        m.check_compatible(turbine=t, source=f"turbine {t.name!r}")
         self.model_ = m
         self.turbine_ = t
         self.surface_ = self.surface or AeroSurface.from_turbine(t)

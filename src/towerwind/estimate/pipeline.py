@@ -5,6 +5,7 @@ Used by ``towerwind estimate`` and ``benchmarks/estimate_openfast.py``.
 
 from __future__ import annotations
 
+import json
 import time
 import warnings
 from typing import Any
@@ -129,7 +130,7 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     return cal
 
 
-_STORED_KEYS = ("record", "turbine", "wind_reference_channel")
+_STORED_KEYS = ("record", "turbine", "turbine_fingerprint", "wind_reference_channel")
 
 
 def store_calibration(model: Any, calibration: dict, *, record: str, turbine: str) -> None:
@@ -147,13 +148,18 @@ def store_calibration(model: Any, calibration: dict, *, record: str, turbine: st
         From :func:`calibrate`.
     record : str
         The calibration record (path or name), for provenance.
-    turbine : str
-        Turbine name the BEM scales belong to.
+    turbine : Turbine or str
+        Turbine the BEM scales belong to; a :class:`~towerwind.turbine.Turbine` also
+        stores its physical fingerprint, so that any deck or YAML of the same turbine
+        finds the calibration again.
     """
     from towerwind._json import to_jsonable
 
+    extra = {"turbine": str(getattr(turbine, "name", turbine))}
+    if hasattr(turbine, "fingerprint"):
+        extra["turbine_fingerprint"] = turbine.fingerprint()
     model.meta["calibration"] = to_jsonable({**dict(calibration), "record": str(record),
-                                             "turbine": str(turbine)})
+                                             **extra})
 
 
 def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh",
@@ -205,10 +211,18 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
     stored = tm.meta.get("calibration")
     if isinstance(stored, dict) and stored:
         owner = stored.get("turbine")
-        if owner and _norm(owner) != _norm(t.name):
-            raise ConfigurationError(
-                f"{tm.source or 'tower model'} carries a calibration for turbine {owner!r}, "
-                f"not {t.name!r}")
+        if owner:
+            from towerwind.turbine.identity import same_turbine
+
+            prov = tm.meta.get("provenance") or {}
+            fp = stored.get("turbine_fingerprint") or (
+                prov.get("turbine_fingerprint")
+                if _norm(prov.get("turbine") or "") == _norm(owner) else None)
+            same, why = same_turbine(owner, t, fingerprint_a=fp)
+            if not same:
+                raise ConfigurationError(
+                    f"{tm.source or 'tower model'} carries a calibration for turbine "
+                    f"{owner!r}, not {t.name!r}" + (f": {why}" if why else ""))
         cal = Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS})
         return cal, f"stored in the model file (calibrated on {stored.get('record', '?')})"
     prov = tm.meta.get("provenance")
@@ -536,7 +550,7 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
             raise ConfigurationError(f"method(s) {', '.join(need)} need a tower model "
                                      "(--model; rotor-ekf runs without one)")
         tm = TowerModel.load(model)
-        tm.check_compatible(turbine=t.name, source=f"turbine {t.name!r}")
+        tm.check_compatible(turbine=t, source=f"turbine {t.name!r}")
         if measurement is not None and tuple(tm.output_names) != (measurement,):
             raise ConfigurationError(
                 f"measurement {measurement!r} but the tower model has output(s) "
@@ -591,6 +605,7 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     if not out.data_vars:
         raise InputDataError("nothing estimated")
     out.attrs["turbine"] = t.name
+    out.attrs["turbine_fingerprint"] = json.dumps(t.fingerprint())
     out.attrs["seed"] = seed
     out.attrs["thrust_scale"] = kT
     out.attrs["torque_scale"] = kQ
