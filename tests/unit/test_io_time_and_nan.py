@@ -73,7 +73,7 @@ def test_check_record_nan_policy():
     ds.attrs.pop("nan_counts")
     ds["RotSpeed"][4] = np.inf
     assert check_record(ds, nan="keep") == pytest.approx(0.02)
-    assert ds.attrs["nan_counts"] == {"TTDspFA": 2, "RotSpeed": 1}
+    assert "nan_counts" not in ds.attrs  # a check does not modify its argument
 
 
 @pytest.mark.parametrize("bad", ["drop", "Keep", "", None])

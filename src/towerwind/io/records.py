@@ -219,8 +219,7 @@ def check_record(ds: xr.Dataset, *, source: str | None = None, nan: str = "raise
         Name used in error messages; default ``ds.attrs["source"]``.
     nan : {"raise", "keep"}, optional
         ``"raise"`` (default): NaN/inf in a channel is an error. ``"keep"``: NaN/inf
-        are accepted and counted in ``ds.attrs["nan_counts"]`` (set in place;
-        ``{channel: count}`` of the channels that have any); values are not changed.
+        are accepted (``ds`` is not modified).
 
     Returns
     -------
@@ -237,9 +236,7 @@ def check_record(ds: xr.Dataset, *, source: str | None = None, nan: str = "raise
     """
     _nan_policy(nan)
     src = source or str(ds.attrs.get("source", "<dataset>"))
-    dt, counts = _check_record(ds, src, nan)
-    if nan == "keep":
-        ds.attrs["nan_counts"] = counts
+    dt, _ = _check_record(ds, src, nan)
     return dt
 
 
