@@ -35,8 +35,13 @@ class NotOperatingError(TowerwindError, ValueError):
     """The turbine is parked or idling (rotor speed <= 0) where operation is required."""
 
 
+class PlausibilityWarning(UserWarning):
+    """A record or calibration looks wrong (units, sensor, turbine) but may still be right."""
+
+
 __all__ = [
     "ConfigurationError",
+    "PlausibilityWarning",
     "ConvergenceError",
     "InputDataError",
     "ModelError",

@@ -350,6 +350,7 @@ def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
     """
     from towerwind.estimate import AeroSurface
     from towerwind.estimate.pipeline import calibrate
+    from towerwind.exceptions import PlausibilityWarning
 
     t = _turbine(turbine)
     kw: dict[str, Any] = {}
@@ -363,6 +364,8 @@ def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
         record = record_at_dt(record, tm.dt)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        # except what says the record or its calibration looks wrong
+        warnings.simplefilter("default", PlausibilityWarning)
         cal = calibrate(AeroSurface.from_turbine(t), record, wind_channel=wind_channel,
                         t_min=t_min, turbine=t, **kw)
     return dict(cal)

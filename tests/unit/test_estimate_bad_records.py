@@ -15,7 +15,7 @@ from towerwind.estimate.pipeline import (
     check_scoring_window,
     score,
 )
-from towerwind.exceptions import InputDataError
+from towerwind.exceptions import InputDataError, PlausibilityWarning
 from towerwind.turbine import load_turbine
 
 T5 = load_turbine("nrel-5mw")
@@ -66,7 +66,7 @@ def test_pitch_in_radians_labelled_degrees_is_warned():
     ds = _record(pitch_deg=0.14)
     ds["BldPitch1"] = ("time", np.clip(ds["BldPitch1"].values * 0.01, -0.02, 0.2),
                        {"units": "deg"})
-    with pytest.warns(UserWarning, match="pitch in radians but labelled deg"):
+    with pytest.warns(PlausibilityWarning, match="pitch in radians but labelled deg"):
         check_record_plausibility(ds, T5)
 
 

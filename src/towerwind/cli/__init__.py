@@ -55,6 +55,8 @@ def main() -> None:
         typer.secho(f"warning: {message}", fg=typer.colors.YELLOW, err=True)
 
     warnings.showwarning = _show
+    for cat in (DeprecationWarning, PendingDeprecationWarning, FutureWarning):
+        warnings.filterwarnings("ignore", category=cat)  # libraries' API notices, not the user's
     try:
         app()
     except TowerwindError as exc:

@@ -39,7 +39,12 @@ import scipy.optimize
 import xarray as xr
 
 from towerwind.estimate import _kernels as kn
-from towerwind.exceptions import ConfigurationError, InputDataError, ModelError
+from towerwind.exceptions import (
+    ConfigurationError,
+    InputDataError,
+    ModelError,
+    PlausibilityWarning,
+)
 
 __all__ = [
     "AeroSurface",
@@ -799,5 +804,5 @@ def calibrate_scales(surface: AeroSurface, ds: xr.Dataset, *, turbine: Any,
             # on the shared OpenFAST records the steady BEM is within 10 % of AeroDyn
             warnings.warn(f"{src}: calibrated {k} = {out[k]:.3g} is far from 1: check the "
                           "units of BldPitch1 (deg), RotSpeed (rpm) and the wind reference",
-                          stacklevel=2)
+                          PlausibilityWarning, stacklevel=2)
     return out

@@ -20,7 +20,12 @@ from towerwind.estimate.thrust import ThrustEstimator
 from towerwind.estimate.tower import TowerModel, _norm, default_measurement_noise
 from towerwind.estimate.tuning import add_sensor_noise
 from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
-from towerwind.exceptions import ConfigurationError, InputDataError, ModelError
+from towerwind.exceptions import (
+    ConfigurationError,
+    InputDataError,
+    ModelError,
+    PlausibilityWarning,
+)
 
 __all__ = ["BEST_METHOD", "FUSED_METHODS", "METHODS", "Calibration", "calibrate",
            "estimate_record", "model_calibration", "score", "store_calibration"]
@@ -317,7 +322,7 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
             warnings.warn(
                 f"{src}: the turbine runs at rated speed and torque (above rated wind) but "
                 f"BldPitch1 never exceeds {np.degrees(float(np.max(pit))):.2g} deg: is the "
-                "pitch in radians but labelled deg?", stacklevel=2)
+                "pitch in radians but labelled deg?", PlausibilityWarning, stacklevel=2)
     if model is None:
         return
     tm = TowerModel.load(model)
