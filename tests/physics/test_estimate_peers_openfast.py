@@ -77,3 +77,30 @@ def test_welib_high_pitch_after_startup(openfast_dir):
     m = wind_metrics(U[keep], channel_si(ds, "RtVAvgxh")[keep], 0.01, short_record="nan")
     assert abs(m["wind_bias_mps"]) < 1.0
     assert m["wind_correlation"] > 0.85
+
+
+def test_welib_through_the_cli_keeps_its_nan_start(record, tmp_path, openfast_dir):
+    """`towerwind estimate --baseline welib` writes its estimates, NaN for the first 30 s
+    (round 8: writing them used to fail on those NaN), and scores them."""
+    pytest.importorskip("welib")
+    import json
+
+    import xarray as xr
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+    from towerwind.io import write_record
+
+    _, ds = record
+    write_record(ds.isel(time=slice(0, 15001)), tmp_path / "s1401_150s.nc")
+    deck = openfast_dir / CASE / "input_deck" / f"{CASE}.fst"
+    r = CliRunner().invoke(app, ["estimate", str(tmp_path / "s1401_150s.nc"), "--turbine",
+                                 "nrel-5mw", "--baseline", "welib", "--deck", str(deck),
+                                 "--out", str(tmp_path / "est.nc"), "--json"])
+    assert r.exit_code == 0, r.output
+    out = xr.load_dataset(tmp_path / "est.nc")
+    U = out["RtVAvgxh_welib_est"].values
+    t = out["time"].values
+    assert np.isnan(U[t < peers.WELIB_START_TIME - 0.02]).all() and np.isfinite(U[t >= 60]).all()
+    rep = json.loads(r.stdout[r.stdout.index("{"):])
+    assert rep["baselines"]["welib"]["wind_rmse_mps"] < 0.8

@@ -331,3 +331,12 @@ def test_dropouts_in_a_record_are_bridged_and_flagged(files: Path):
     assert out["input_dropout"].values.sum() >= 1
     rep = json.loads(r.stdout[r.stdout.index("{"):])
     assert rep["methods"]["fused"]["wind_rmse_mps"] < 1.0
+
+
+def test_an_unwritable_output_format_is_refused_before_the_work(files: Path):
+    from towerwind.exceptions import ConfigurationError
+
+    r = CliRunner().invoke(app, ["estimate", str(files / "test.nc"), "--turbine",
+                                 "windpact-1.5mw", "--out", str(files / "est.csv")])
+    assert isinstance(r.exception, ConfigurationError)
+    assert "write .nc or .parquet" in str(r.exception)

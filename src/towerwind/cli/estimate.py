@@ -80,6 +80,8 @@ def register(app: typer.Typer) -> None:
         from towerwind.io import read_record, write_record
         from towerwind.turbine import load_turbine
 
+        if out.suffix.lower() not in (".nc", ".parquet"):
+            raise ConfigurationError(f"--out {out}: write .nc or .parquet")  # before the work
         bad = [b for b in (baseline or []) if b not in PEERS]
         if bad:
             raise ConfigurationError(f"--baseline {bad[0]!r}: choose from {', '.join(PEERS)}")
