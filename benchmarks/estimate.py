@@ -73,9 +73,9 @@ def correction(rng) -> DynamicCorrection:
 def thrust_correction(rng) -> DynamicCorrection:
     """A fitted thrust correction of the calibrated default's size (one tower channel, the
     lags of THRUST_CORRECTION_LAGS_S)."""
-    y = 0.27 + 0.01 * rng.standard_normal(5000)
+    y = 0.27 + 0.01 * rng.standard_normal(20000)  # the 6.4-s lag needs > 64 s
     return DynamicCorrection(lags_s=THRUST_CORRECTION_LAGS_S, inputs=("TTDspFA",)).fit(
-        np.full(5000, 4e5), y, 4e5 + 1e6 * (y - 0.27), 0.01)
+        np.full(20000, 4e5), y, 4e5 + 1e6 * (y - 0.27), 0.01)
 
 
 def per_step(fn, values, repeat=3) -> float:
