@@ -47,7 +47,7 @@ def check_estimate_turbine(ds, turbine, record) -> None:
         why = f": {reason}"
     elif fp is None and not candidate_fingerprints(name):
         why = (f"; {record} names its turbine only, and {name!r} is neither a built-in "
-               "turbine nor a turbine loaded here, so the two cannot be compared "
+               "turbine nor a description file, so the two cannot be compared "
                "physically: pass the --turbine given to `towerwind estimate`, or omit "
                "--turbine and give --rotor-radius, --hub-height and --n-blades")
     else:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from towerwind.estimate.fused import FusedEstimator
+from towerwind.estimate.fused import FusedEstimator, _hold_dropouts
 from towerwind.estimate.inverse_aero import AeroSurface, TableInverse
 from towerwind.estimate.rotor import RotorEKF
 from towerwind.estimate.thrust import ThrustEstimator
@@ -384,12 +384,7 @@ def bridge_input_dropouts(ds: xr.Dataset, *, hold: tuple[str, ...] = HELD_INPUTS
                 raise InputDataError(f"{src}: channel {name!r} has no finite sample")
             notes.append(f"{name} {int(bad.sum())}")
         if name in hold:
-            x = v.values.copy()
-            idx = np.where(~bad, np.arange(x.size), -1)
-            np.maximum.accumulate(idx, out=idx)
-            first = int(np.argmax(~bad))
-            idx[idx < 0] = first
-            out[name] = ("time", x[idx], v.attrs)
+            out[name] = ("time", _hold_dropouts(v.values)[:, 0], v.attrs)
             flag |= bad
         elif name not in keep and name not in truth:
             out = out.drop_vars(name)

@@ -413,11 +413,9 @@ class TowerModel:
 
 
 def _norm(name: str) -> str:
-    """Turbine name key: case and punctuation ignored, a file path reduced to its stem."""
-    s = str(name).strip()
-    if Path(s).suffix.lower() in (".fst", ".yaml", ".yml"):
-        s = Path(s).stem
-    return "".join(ch for ch in s.lower() if ch.isalnum())
+    from towerwind.turbine.identity import turbine_name_key
+
+    return turbine_name_key(name)
 
 
 def _modal_matrices(f_hz: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray]:

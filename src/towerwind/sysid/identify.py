@@ -232,8 +232,6 @@ def _identify(method: str, u, y, dt, *, order, horizon, future_horizon, weightin
                              f"{list(out_names)} has {ya.shape[0]}: lengths must match")
     if not (np.isfinite(dt) and dt > 0):
         raise InputDataError(f"dt must be a positive sample time in s, got {dt}")
-    if isinstance(decimate, bool) or int(decimate) != decimate or decimate < 1:
-        raise InputDataError(f"decimate must be a positive integer (1 = none), got {decimate!r}")
     if order != "auto" and (isinstance(order, bool) or not isinstance(order, int | np.integer)
                             or order < 1):
         raise InputDataError(f"order must be 'auto' or a positive integer, got {order!r}")

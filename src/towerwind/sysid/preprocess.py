@@ -57,6 +57,14 @@ def remove_trend(x: np.ndarray, kind: str = "mean") -> tuple[np.ndarray, np.ndar
     return x - mean - np.outer(t, slope), mean, slope
 
 
+def check_decimation(factor) -> int:
+    """``factor`` as a decimation factor (an integer >= 1), else ``InputDataError``."""
+    if isinstance(factor, bool) or not isinstance(factor, int | float | np.integer) \
+            or int(factor) != factor or factor < 1:
+        raise InputDataError(f"decimate must be a positive integer (1 = none), got {factor!r}")
+    return int(factor)
+
+
 def decimate_signals(x: np.ndarray, factor: int) -> np.ndarray:
     """Anti-aliased decimation by an integer factor (zero-phase polyphase FIR).
 
@@ -74,9 +82,7 @@ def decimate_signals(x: np.ndarray, factor: int) -> np.ndarray:
     -------
     ndarray of shape (ceil(N / factor), k)
     """
-    if int(factor) != factor or factor < 1:
-        raise InputDataError(f"decimate must be an integer >= 1, got {factor}")
-    factor = int(factor)
+    factor = check_decimation(factor)
     if factor == 1:
         return x
     mean = x.mean(axis=0)

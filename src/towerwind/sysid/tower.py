@@ -19,6 +19,7 @@ from towerwind.exceptions import InputDataError
 from towerwind.io import channel_si, read_record, require_channels, si_conversion, time_slice
 from towerwind.sysid.identify import IdentificationWarning, identify_n4sid, identify_pbsid
 from towerwind.sysid.model import StateSpaceModel
+from towerwind.sysid.preprocess import check_decimation
 
 __all__ = ["OUTPUT_CHANNELS", "TILT_INPUT", "bem_thrust_input", "identify_tower",
            "operating_modes", "rotor_tilt_moment", "tower_signals"]
@@ -232,8 +233,7 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
         ``turbine``, ``sample_rate_hz``.
     """
     ds = read_record(data) if isinstance(data, str | Path) else data
-    if isinstance(decimate, bool) or not isinstance(decimate, int | np.integer) or decimate < 1:
-        raise InputDataError(f"decimate must be a positive integer (1 = none), got {decimate!r}")
+    decimate = check_decimation(decimate)  # before the provenance divides by it
     u, y, dt, info = tower_signals(ds, input=input, output=output, t_min=t_min, t_max=t_max,
                                    turbine=turbine, wind_channel=wind_channel)
     from towerwind.turbine.identity import turbine_identity
@@ -245,8 +245,8 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
     if turbine is None and ds.attrs.get("turbine"):
         # records written by towerwind.sim name their turbine: keep it, so an estimator
         # for another turbine refuses the model
-        # (a name only: its fingerprint when the name is unambiguous in this process
-        # or a built-in, see towerwind.turbine.identity.candidate_fingerprints)
+        # (a name only: a built-in's or a description file's fingerprint, see
+        # towerwind.turbine.identity.candidate_fingerprints)
         from towerwind.turbine.identity import candidate_fingerprints
 
         tname = str(ds.attrs["turbine"])

@@ -39,6 +39,7 @@ __all__ = [
     "same_turbine",
     "turbine_fingerprint",
     "turbine_identity",
+    "turbine_name_key",
 ]
 
 #: relative tolerance on the continuous fingerprint quantities
@@ -120,7 +121,8 @@ def fingerprint_difference(a: dict[str, float] | None, b: dict[str, float] | Non
     return None
 
 
-def _key(name: Any) -> str:
+def turbine_name_key(name: Any) -> str:
+    """Turbine name key: case and punctuation ignored, a file path reduced to its stem."""
     s = str(name).strip()
     if Path(s).suffix.lower() in (".fst", ".yaml", ".yml"):
         s = Path(s).stem
@@ -201,7 +203,8 @@ def same_turbine(a: Any, b: Any, *, fingerprint_a: Any = None,
         return d is None, d
     na = a.name if _is_turbine(a) else a
     nb = b.name if _is_turbine(b) else b
-    ka, kb = _key(na) if na is not None else "", _key(nb) if nb is not None else ""
+    ka = turbine_name_key(na) if na is not None else ""
+    kb = turbine_name_key(nb) if nb is not None else ""
     if not ka or not kb or ka == kb:
         return True, None
     ca = [fa] if fa is not None else candidate_fingerprints(na)
