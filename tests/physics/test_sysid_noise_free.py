@@ -4,7 +4,8 @@ Reference: OpenFAST's parked first fore-aft tower mode of the NREL 5 MW, 0.3244 
 (shared/data/openfast/README.md). The thrust-input model shows the structural mode
 (the aerodynamic damping force is inside RtAeroFxh), so it must land near it. With
 noise-free outputs the Gram route of the PBSID used to collapse to a rank-1 projection
-(first fore-aft mode found at 0.15 Hz, order depending on the BLAS thread count).
+(first fore-aft mode found at 0.15 Hz, order depending on the BLAS thread count, unstable
+models at the CLI's decimate=2); such records are now refitted with a noise floor.
 """
 
 from __future__ import annotations
@@ -36,13 +37,17 @@ def _fa1(model):
     return max(model.modes(), key=lambda d: d["participation"])
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_noise_free_record_finds_the_fore_aft_mode(record, threads):
+@pytest.mark.parametrize(("threads", "decimate"), [(1, 1), (2, 1), (1, 2), (2, 2)])
+def test_noise_free_record_finds_the_fore_aft_mode(record, threads, decimate):
+    # decimate=2 is the CLI's default: before the noise floor it gave an unstable model
+    # (pole 1.009) on this record, and `towerwind identify` refused it
     with threadpool_limits(threads), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        m = identify_tower(record, output="TTDspFA", decimate=1, turbine="nrel-5mw")
+        m = identify_tower(record, output="TTDspFA", decimate=decimate, turbine="nrel-5mw")
+    assert m.is_stable()
     assert _fa1(m)["frequency_hz"] == pytest.approx(OPENFAST_FA1_HZ, rel=0.05)
-    assert m.meta["settings"]["factorization"] == "qr"
+    assert 0.005 < _fa1(m)["damping_ratio"] < 0.1
+    assert m.meta["settings"]["noise_floor"] > 0
     assert any(issubclass(w.category, IdentificationWarning) and "noise-free" in str(w.message)
                for w in caught)
 
@@ -58,4 +63,5 @@ def test_gram_route_kept_on_noisy_data(record):
         warnings.simplefilter("ignore", IdentificationWarning)
         m = identify_tower(noisy, output="TTDspFA", decimate=1, turbine="nrel-5mw")
     assert m.meta["settings"]["factorization"] == "gram"
+    assert m.meta["settings"]["noise_floor"] == 0
     assert _fa1(m)["frequency_hz"] == pytest.approx(OPENFAST_FA1_HZ, rel=0.05)

@@ -136,6 +136,13 @@ def test_one_step_prediction_beats_simulation(identified):
     assert float(model.vaf(u, y, k=1)) > 99.0
 
 
+def test_openfast_records_are_not_taken_for_noise_free(identified):
+    # the int16-quantised OpenFAST outputs are noisy enough: no noise floor is added, so
+    # their models are those of the plain PBSID (docs/sysid.md, "Noise-free records")
+    for model, *_ in identified.values():
+        assert model.meta["settings"]["noise_floor"] == 0
+
+
 def test_json_carries_what_the_kalman_filter_needs(identified, tmp_path):
     model = identified["WindPACT 1.5MW"][0]
     d = json.loads(model.to_json(tmp_path / "wp.json").read_text())

@@ -51,6 +51,25 @@ def test_data_factor_is_square_root_of_scaled_gram(factorization):
     np.testing.assert_allclose(f @ f.T, h @ h.T / h.shape[1], rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.parametrize("factorization", ["gram", "qr"])
+def test_data_factor_noise_floor_is_the_expected_gram_of_added_white_noise(factorization):
+    # E[(H + N)(H + N)^T] / j = H H^T / j + diag(sigma^2) for white N of rms sigma per
+    # signal: the floor is that expectation, relative to each signal's mean square
+    rng = np.random.default_rng(4)
+    z = rng.standard_normal((3000, 2)) * [2.0, 0.01]
+    h = _hankel(z, 5)
+    f = _core.data_factor(z, 5, factorization=factorization, chunk_rows=400,
+                          noise_floor=0.1)
+    lift = np.tile(0.1 ** 2 * np.mean(z ** 2, axis=0), 5)
+    np.testing.assert_allclose(f @ f.T, h @ h.T / h.shape[1] + np.diag(lift), rtol=1e-10,
+                               atol=1e-14)
+    # and a drawn noise of that rms gives the same Gram matrix up to sampling error
+    noisy = z + rng.standard_normal(z.shape) * 0.1 * np.sqrt(np.mean(z ** 2, axis=0))
+    hn = _hankel(noisy, 5)
+    d = np.diag(hn @ hn.T / hn.shape[1]) - np.diag(f @ f.T)
+    assert np.all(np.abs(d) < 0.05 * np.diag(f @ f.T))
+
+
 def test_data_factor_singular_data_uses_eigen_root():
     # a constant column makes the Gram matrix singular: Cholesky fails, eigh must take over
     z = np.column_stack([np.ones(100), np.random.default_rng(0).standard_normal(100)])

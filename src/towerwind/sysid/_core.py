@@ -30,19 +30,29 @@ def hankel_columns(n_samples: int, n_blocks: int) -> int:
 
 
 def data_factor(z: np.ndarray, n_blocks: int, *, factorization: str = "gram",
-                chunk_rows: int | None = None) -> np.ndarray:
+                chunk_rows: int | None = None, noise_floor: float = 0.0) -> np.ndarray:
     """Square root ``F`` (r x r) of ``H H^T / j`` for the block Hankel matrix of ``z``.
 
     ``factorization="gram"``: Gram matrix by the sliding lag-product kernel (cost linear
     in N, memory r^2) and its Cholesky factor (symmetric eigen-square-root for singular,
     noise-free data). ``"qr"``: the R factor of the QR of ``H^T`` accumulated chunk by chunk,
     ``R <- qr([R; H_chunk^T])`` (cost ``2 N r^2``, memory ``chunk * r``), then ``F = R^T``.
+
+    ``noise_floor`` (-) > 0 factors ``H H^T / j + diag(noise_floor^2 ms)`` instead, with
+    ``ms`` the mean square of each component of ``z`` (repeated per block row): what white
+    noise of that relative rms on every signal would add to the Gram matrix in
+    expectation, without drawing any.
     """
     n, q = z.shape
     j = hankel_columns(n, n_blocks)
     r = n_blocks * q
+    lift = None
+    if noise_floor > 0:
+        lift = noise_floor ** 2 * np.tile(np.mean(np.asarray(z, float) ** 2, axis=0), n_blocks)
     if factorization == "gram":
         g = hankel_gram(np.ascontiguousarray(z, dtype=np.float64), n_blocks, j) / j
+        if lift is not None:
+            g[np.diag_indices_from(g)] += lift
         try:
             return np.linalg.cholesky(g)
         except np.linalg.LinAlgError:
@@ -58,6 +68,8 @@ def data_factor(z: np.ndarray, n_blocks: int, *, factorization: str = "gram",
         for k0 in range(0, j, rows):
             block = windows[k0:min(k0 + rows, j)].reshape(-1, r)
             rmat = np.linalg.qr(np.vstack([rmat, block]), mode="r")
+        if lift is not None:
+            rmat = np.linalg.qr(np.vstack([rmat, np.diag(np.sqrt(j * lift))]), mode="r")
         return rmat.T / np.sqrt(j)
     raise ValueError(f"factorization must be 'gram' or 'qr', got {factorization!r}")
 

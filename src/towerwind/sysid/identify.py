@@ -107,11 +107,21 @@ def _names(given: Sequence[str] | None, k: int, prefix: str) -> tuple[str, ...]:
     return names
 
 
-#: A Gram-route projection whose second singular value is below this fraction of the
-#: first has lost its signal to round-off and is redone by QR (see :func:`_identify`).
-#: On the OpenFAST records the ratio is 0.009-0.03; on noise-free simulator records the
-#: Gram route gives 3e-6 (QR: 1e-3).
+#: A projection whose second singular value is below this fraction of the first has lost
+#: its signal to round-off (see :func:`_identify`). On the OpenFAST records the ratio is
+#: 0.009-0.03; on noise-free simulator records the Gram route gives 3e-6 (QR: 1e-3).
 GRAM_LOST_RANK = 1e-4
+#: ... or when its singular values level off (the noise floor of
+#: :func:`order_from_singular_values`) below this fraction of the largest. OpenFAST records
+#: (int16-quantised; 7 cases x TTDspFA / YawBrTAxp / TwrBsMyt, decimate 1-10): 2e-6 and
+#: above; noise-free NREL 5 MW / WindPACT simulator records at decimate 1-2: 1e-16 to 6e-7
+#: (docs/sysid.md, "Noise-free records").
+NOISE_FREE_SV_FLOOR = 1e-6
+#: Relative noise floor (-) of the refit of noise-free data: the Gram matrix of the
+#: block-Hankel data gets what white noise of this rms (relative to each signal's) would add
+#: in expectation (:func:`towerwind.sysid._core.data_factor`). 5e-4 is far below any sensor
+#: (1 mm on a 0.07-m deflection is 1.5e-2) and close to the OpenFAST int16 quantisation.
+NOISE_FREE_FLOOR = 5e-4
 
 
 def _rcond(factorization: str) -> float:
@@ -139,12 +149,15 @@ class _Fit:
     """Projection of one data set for one method and horizon (order still open)."""
 
     def __init__(self, z: np.ndarray, m: int, method: str, p: int, f: int, weighting: str,
-                 factorization: str, input_label: str, feedthrough: bool = True) -> None:
+                 factorization: str, input_label: str, feedthrough: bool = True,
+                 noise_floor: float = 0.0) -> None:
         self.m, self.l = m, z.shape[1] - m
         self.method, self.weighting = method, weighting
         self.lay = _core.Layout(m, self.l, p, f, feedthrough)
         self.rcond = _rcond(factorization)
-        self.F = _core.data_factor(z, p + f, factorization=factorization)
+        self.noise_floor = float(noise_floor)
+        self.F = _core.data_factor(z, p + f, factorization=factorization,
+                                   noise_floor=noise_floor)
         self.rank_u = _check_excitation(self.F, self.lay, input_label, self.rcond)
         if method == "n4sid":
             self.proj = _core.n4sid_projection(self.F, self.lay, weighting, self.rcond)
@@ -195,6 +208,18 @@ def _slowest_oscillation(a, b, c, dt) -> float | None:
           and d["frequency_hz"] > 0 and abs(d["pole"][1]) > 1e-9
           and d["participation"] >= 0.1]
     return min(d["frequency_hz"] for d in md) if md else None
+
+
+def _noise_free(sv: np.ndarray, sv_floor: float) -> str:
+    """Why the projection's singular values look like noise-free outputs ("" if not)."""
+    if sv.size < 2 or not sv[0] > 0:
+        return ""
+    if np.sum(sv > GRAM_LOST_RANK * sv[0]) < 2:
+        return f"one singular value above {GRAM_LOST_RANK:g} of the largest"
+    if sv_floor < NOISE_FREE_SV_FLOOR * sv[0]:
+        return (f"the singular values level off at {sv_floor / sv[0]:.1g} of the largest, "
+                f"below {NOISE_FREE_SV_FLOOR:g}")
+    return ""
 
 
 def _heldout_vaf(res: dict, z_train: np.ndarray, z_val: np.ndarray, m: int, dt: float,
@@ -298,61 +323,84 @@ def _identify(method: str, u, y, dt, *, order, horizon, future_horizon, weightin
         raise InputDataError(f"record too short for horizon {max(p, f)}: {nd} samples after "
                              f"decimation support at most {hmax} (need N >= (2 + 4 q) h)")
 
+    n_cap = min(f * l_out - 1, p * q if method == "pbsid" else f * l_out - 1)
+
+    def select(fit: _Fit) -> tuple[int, dict[str, Any]]:
+        sv = fit.singular_values
+        sel = order_from_singular_values(sv, n_max=min(n_max, n_cap), even=even_orders)
+        order_info: dict[str, Any] = {k: v for k, v in sel.items()}
+        if isinstance(order, str):
+            if order != "auto":
+                raise InputDataError(f"order must be 'auto' or an integer, got {order!r}")
+            if sel["no_signal"]:
+                warnings.warn(f"no singular value stands {FLOOR_FACTOR:g}x above the noise "
+                              f"floor {sel['floor']:.3g}; order {sel['n_gap']} is a guess",
+                              IdentificationWarning, stacklevel=4)
+            cands = sel["candidates"]
+            if len(cands) > 1:
+                n_order, scores = _choose_by_heldout(z, m, method, p, f, weighting,
+                                                     factorization, label, cands, dt_id,
+                                                     refine, feedthrough, fit.noise_floor)
+                order_info["heldout_vaf_percent"] = scores
+                order_info["rule"] = ("even order between the largest singular-value gap "
+                                      "and the noise floor with the best simulated VAF on "
+                                      "the last 25 % of the record (identified on the first "
+                                      "75 %)")
+            else:
+                n_order = cands[0]
+                order_info["rule"] = "largest singular-value gap above the noise floor"
+        else:
+            if int(order) != order or order < 1:
+                raise InputDataError(f"order must be 'auto' or a positive integer, got "
+                                     f"{order}")
+            n_order = int(order)
+            if n_order > n_cap:
+                raise ModelError(f"order {n_order} is above what the data support: horizon "
+                                 f"{f} x {l_out} outputs allows at most {n_cap}; raise the "
+                                 "horizon")
+            if sv[n_order - 1] <= 10 * fit.rcond * sv[0]:
+                rank = int(np.sum(sv > 10 * fit.rcond * sv[0]))
+                raise ModelError(f"order {n_order} is above what the data support: only "
+                                 f"{rank} singular values are numerically non-zero")
+            if sv[n_order - 1] <= FLOOR_FACTOR * sel["floor"]:
+                warnings.warn(f"order {n_order}: singular value {sv[n_order - 1]:.3g} is "
+                              f"within {FLOOR_FACTOR:g}x of the noise floor "
+                              f"{sel['floor']:.3g}; the data support order {sel['n_floor']} "
+                              "at most", IdentificationWarning, stacklevel=4)
+            order_info["rule"] = "given"
+        return n_order, order_info
+
     fit = _Fit(z, m, method, p, f, weighting, factorization, label, feedthrough)
     sv = fit.singular_values
-    if factorization == "gram" and np.sum(sv > GRAM_LOST_RANK * sv[0]) < 2:
-        # The Gram route squares the data's condition number. With noise-free outputs (an
-        # unperturbed simulation) the past outputs are an almost exact function of the
-        # past inputs, the regularised normal equations drop those directions and the
-        # projection collapses to rank 1 (observed: 5 MW simulator records, FA mode
-        # found at 0.15 Hz, and a BLAS-thread-dependent order). The QR route keeps them.
-        warnings.warn("the Gram factorization lost the signal (one singular value above "
-                      f"{GRAM_LOST_RANK:g} of the largest: the outputs look noise-free, e.g. "
-                      "a simulation without sensor noise); identifying with "
-                      "factorization='qr'", IdentificationWarning, stacklevel=3)
-        factorization = "qr"
-        fit = _Fit(z, m, method, p, f, weighting, factorization, label, feedthrough)
-        sv = fit.singular_values
-    n_cap = min(f * l_out - 1, p * q if method == "pbsid" else f * l_out - 1)
-    sel = order_from_singular_values(sv, n_max=min(n_max, n_cap), even=even_orders)
-    order_info: dict[str, Any] = {k: v for k, v in sel.items()}
-    if isinstance(order, str):
-        if order != "auto":
-            raise InputDataError(f"order must be 'auto' or an integer, got {order!r}")
-        if sel["no_signal"]:
-            warnings.warn(f"no singular value stands {FLOOR_FACTOR:g}x above the noise floor "
-                          f"{sel['floor']:.3g}; order {sel['n_gap']} is a guess",
-                          IdentificationWarning, stacklevel=3)
-        cands = sel["candidates"]
-        if len(cands) > 1:
-            n_order, scores = _choose_by_heldout(z, m, method, p, f, weighting,
-                                                 factorization, label, cands, dt_id, refine,
-                                                 feedthrough)
-            order_info["heldout_vaf_percent"] = scores
-            order_info["rule"] = ("even order between the largest singular-value gap and "
-                                  "the noise floor with the best simulated VAF on the last "
-                                  "25 % of the record (identified on the first 75 %)")
+    why = _noise_free(sv, order_from_singular_values(
+        sv, n_max=min(n_max, n_cap), even=even_orders)["floor"])
+    if not why:
+        with warnings.catch_warnings(record=True) as first_warnings:
+            warnings.simplefilter("always")
+            n_order, order_info = select(fit)
+            res = fit.realize(n_order)
+        if isinstance(order, str) and np.any(np.abs(np.linalg.eigvals(res["A"])) >= 1.0):
+            why = "the fit without a floor is unstable"
         else:
-            n_order = cands[0]
-            order_info["rule"] = "largest singular-value gap above the noise floor"
-    else:
-        if int(order) != order or order < 1:
-            raise InputDataError(f"order must be 'auto' or a positive integer, got {order}")
-        n_order = int(order)
-        if n_order > n_cap:
-            raise ModelError(f"order {n_order} is above what the data support: horizon "
-                             f"{f} x {l_out} outputs allows at most {n_cap}; raise the horizon")
-        if sv[n_order - 1] <= 10 * fit.rcond * sv[0]:
-            rank = int(np.sum(sv > 10 * fit.rcond * sv[0]))
-            raise ModelError(f"order {n_order} is above what the data support: only {rank} "
-                             f"singular values are numerically non-zero")
-        if sv[n_order - 1] <= FLOOR_FACTOR * sel["floor"]:
-            warnings.warn(f"order {n_order}: singular value {sv[n_order - 1]:.3g} is within "
-                          f"{FLOOR_FACTOR:g}x of the noise floor {sel['floor']:.3g}; the data "
-                          f"support order {sel['n_floor']} at most", IdentificationWarning,
-                          stacklevel=3)
-        order_info["rule"] = "given"
-    res = fit.realize(n_order)
+            for w in first_warnings:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if why:
+        # With noise-free outputs (a simulation without sensor noise) the past outputs are
+        # an almost exact function of the past inputs; the regularised regressions of a
+        # long horizon drop those directions and the projection collapses (observed on
+        # NREL 5 MW simulator records: FA mode at 0.15 Hz, unstable models, a 25-Hz
+        # "mode", a BLAS-thread-dependent order; switching to QR fixed some records, not
+        # all). A noise floor far below any sensor's restores a well-posed projection.
+        warnings.warn(f"the outputs look noise-free ({why}), e.g. a simulation without "
+                      f"sensor noise: identifying with a noise floor of "
+                      f"{NOISE_FREE_FLOOR:g} of each signal's rms",
+                      IdentificationWarning, stacklevel=3)
+        fit = _Fit(z, m, method, p, f, weighting, factorization, label, feedthrough,
+                   NOISE_FREE_FLOOR)
+        sv = fit.singular_values
+        n_order, order_info = select(fit)
+        res = fit.realize(n_order)
+    noise_floor = fit.noise_floor
     a, b, c, d = res["A"], res["B"], res["C"], res["D"]
     k_gain, re = res["K"], 0.5 * (res["Re"] + res["Re"].T)
 
@@ -403,6 +451,7 @@ def _identify(method: str, u, y, dt, *, order, horizon, future_horizon, weightin
 
     settings = {
         "method": method, "weighting": weighting, "factorization": factorization,
+        "noise_floor": noise_floor,
         "feedthrough": bool(feedthrough),
         "order": n_order, "order_requested": order, "horizon": p, "future_horizon": f,
         "detrend": detrend, "decimate": int(decimate), "scale": bool(scale),
@@ -440,10 +489,11 @@ def _identify(method: str, u, y, dt, *, order, horizon, future_horizon, weightin
 
 
 def _choose_by_heldout(z, m, method, p, f, weighting, factorization, label, cands, dt,
-                       refine, feedthrough):
+                       refine, feedthrough, noise_floor=0.0):
     k = int(0.75 * z.shape[0])
     train, val = z[:k], z[k:]
-    fit = _Fit(train, m, method, p, f, weighting, factorization, label, feedthrough)
+    fit = _Fit(train, m, method, p, f, weighting, factorization, label, feedthrough,
+               noise_floor)
     scores = {}
     for n in cands:
         scores[n] = _heldout_vaf(fit.realize(n), train, val, m, dt, refine, feedthrough)
