@@ -26,6 +26,14 @@ the thrust scale of the identification record of docs/estimate.md and with the
 record's own best scale; and the part of RtAeroFxh above 1 Hz (the error of the truth
 itself low-passed at 1 Hz, zero phase), which an estimator tracking the thrust below
 the 3P and blade frequencies leaves.
+
+A third table asks how much of the rest the tower channels could still explain, and how
+much of that needs the future: the in-sample least-squares fit of RtAeroFxh minus the
+calibrated BEM thrust at the TRUE wind on a 3-s FIR of the noisy deflection (1 mm) alone
+and with the noisy accelerometer (0.08 m/s^2), either causal (taps 0 ... 3 s in the past)
+or centred (+-1.5 s: a smoother that waits 1.5 s). Fitted on the record itself, so an
+upper bound for a linear online correction (causal) and for a fixed-lag smoother
+(centred).
 """
 
 from __future__ import annotations
@@ -162,6 +170,52 @@ def thrust_floor() -> None:
               f"{thrust_mean_abs_error_percent(low, F):.1f} |", flush=True)
 
 
+def _fir(x: np.ndarray, taps: int, lead: int = 0) -> np.ndarray:
+    """Columns x[k + lead - i], i = 0 ... taps - 1 (edges held)."""
+    xp = np.concatenate([np.full(taps, x[0]), x, np.full(lead, x[-1])])
+    n = x.size
+    return np.column_stack([xp[taps + lead - i: taps + lead - i + n] for i in range(taps)])
+
+
+def thrust_tower_bound() -> None:
+    from towerwind.estimate import AeroSurface
+    from towerwind.estimate.inverse_aero import calibrate_scales
+    from towerwind.evaluate.metrics import thrust_mean_abs_error_percent
+    from towerwind.turbine import load_turbine
+
+    taps = 300
+    print("\nthrust error (%) of k_T F_BEM(true wind) + a linear FIR of the tower channels, "
+          "fitted in-sample, t >= 60 s")
+    print("| record | no FIR | causal, TTDspFA | causal, TTDspFA + YawBrTAxp "
+          "| centred +-1.5 s, TTDspFA | centred, TTDspFA + YawBrTAxp |")
+    print("|---|---|---|---|---|---|")
+    surfaces = {}
+    for case, cal in CASES_OF_PROTOCOL.items():
+        name = "nrel-5mw" if case.startswith("NREL") else "windpact-1.5mw"
+        if name not in surfaces:
+            t = load_turbine(name)
+            surfaces[name] = (t, AeroSurface.from_turbine(t))
+        t, surf = surfaces[name]
+        k_cal = calibrate_scales(surf, read_record(DATA / cal / f"{cal}.outb"),
+                                 turbine=t)["thrust_scale"]
+        ds = read_record(DATA / case / f"{case}.outb")
+        keep = ds["time"].values >= T_MIN
+        F = channel_si(ds, "RtAeroFxh")
+        Fb = k_cal * surf.thrust(channel_si(ds, "RtVAvgxh"), channel_si(ds, "RotSpeed"),
+                                 np.degrees(channel_si(ds, "BldPitch1")))
+        Y = add_sensor_noise(ds, ["TTDspFA", "YawBrTAxp"], seed=0, noise=NOISE)
+        r = (F - Fb)[keep]
+        cells = [f"{thrust_mean_abs_error_percent(Fb[keep], F[keep]):.1f}"]
+        for lead in (0, taps // 2):
+            for cols in ((0,), (0, 1)):
+                X = np.hstack([_fir(Y[:, c], taps, lead) for c in cols])[keep]
+                X = np.column_stack([X, np.ones(X.shape[0])])
+                c, *_ = np.linalg.lstsq(X, r, rcond=None)
+                cells.append(f"{thrust_mean_abs_error_percent(Fb[keep] + X @ c, F[keep]):.1f}")
+        print(f"| {case} | " + " | ".join(cells) + " |", flush=True)
+
+
 if __name__ == "__main__":
     main()
     thrust_floor()
+    thrust_tower_bound()
