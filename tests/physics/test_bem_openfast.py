@@ -7,7 +7,8 @@ aerodynamics (UA_Mod 3), Pitt/Peters skewed wake for the 5-deg tilt, tower
 potential flow (5MW), AeroDyn's own high-induction curve (a_c = 0.35). Measured
 (docs/aero.md): our thrust is 5.0-5.3 % (WindPACT) and 7.3-10.7 % (5MW) above
 RtAeroFxh, power 3.9-7.8 % above GenPwr/GenEff; with the WindPACT rotor read
-from the OpenFAST deck itself (17 AeroDyn nodes, AIDrag/TIDrag off) 3.3-4.8 %.
+from the OpenFAST deck itself (17 AeroDyn nodes, AIDrag/TIDrag off, AeroDyn's fixed
+inductions on the hub and tip nodes) thrust +0.4-0.5 %, power +0.1-0.2 %.
 The bounds below are those envelopes rounded up, one-sided because every
 neglected effect lowers the loads; the ratios between operating points, where
 the offsets largely cancel, are held to 3 % (measured 0.6-2.5 %).
@@ -84,11 +85,40 @@ def test_thrust_ratios_between_operating_points(name, operating_points):
     np.testing.assert_allclose(ours[1:] / ours[:-1], ref[1:] / ref[:-1], rtol=0.03)
 
 
-def test_windpact_deck_rotor_within_5_percent(openfast_dir, operating_points):
+def test_windpact_deck_rotor_within_2_percent(openfast_dir, operating_points):
+    # The rotor as AeroDyn sees it (its 17 nodes, AIDrag/TIDrag off, AeroDyn's fixed
+    # inductions on the hub and tip nodes): thrust +0.5 / +0.4 %, power +0.2 / +0.1 %
+    # at 14 / 18 m/s (before the fixed inductions: +3.3 / +4.8 % and +2.1 / +7.4 %).
     deck = openfast_dir / "WP1.5MW_U14_TIB_s2401" / "input_deck" / "WP1.5MW_U14_TIB_s2401.fst"
     t = load_turbine(deck)
     assert t.aero_options["drag_in_axial_induction"] is False
     for m in operating_points["windpact-1.5mw"]:
         ds = _bem(t, m)
         assert bool(ds.converged)
-        assert float(ds.thrust) == pytest.approx(m["RtAeroFxh"], rel=0.05)
+        assert float(ds.thrust) == pytest.approx(m["RtAeroFxh"], rel=0.02)
+        mech = m["GenPwr"] * 1e3 / t.drivetrain.generator_efficiency
+        assert float(ds.power) == pytest.approx(mech, rel=0.02)
+
+
+def test_windpact_deck_rotor_tracks_aerodyn_on_a_turbulent_record(openfast_dir):
+    # The deck's nodes on the hub and the tip take AeroDyn's fixed inductions. Before,
+    # the tip node (F = 0) gave spurious roots in 4 % of these samples (torque up to
+    # -3e9 N m) and the least-squares torque scale came out 0.000. Measured now:
+    # thrust / torque scale 0.997 / 1.014, correlation 0.985 / 0.828.
+    from towerwind.aero import pack_rotor, solve_bem
+    from towerwind.io import channel_si, read_record
+
+    case = "WP1.5MW_U14_TIB_s2401"
+    t = load_turbine(openfast_dir / case / "input_deck" / f"{case}.fst")
+    ds = read_record(openfast_dir / case / f"{case}.outb",
+                     channels=["RtVAvgxh", "RotSpeed", "BldPitch1", "RtAeroFxh", "RtAeroMxh"])
+    k = np.flatnonzero(ds["time"].values >= 60.0)[::5]
+    sol = solve_bem(pack_rotor(t), channel_si(ds, "RtVAvgxh")[k],
+                    channel_si(ds, "RotSpeed")[k], channel_si(ds, "BldPitch1")[k])
+    F, Q = np.asarray(sol.thrust), np.asarray(sol.torque)
+    Ft, Qt = channel_si(ds, "RtAeroFxh")[k], channel_si(ds, "RtAeroMxh")[k]
+    assert np.all(np.asarray(sol.converged))
+    assert float(np.dot(F, Ft) / np.dot(F, F)) == pytest.approx(1.0, abs=0.03)
+    assert float(np.dot(Q, Qt) / np.dot(Q, Q)) == pytest.approx(1.0, abs=0.04)
+    assert np.corrcoef(F, Ft)[0, 1] > 0.97
+    assert np.corrcoef(Q, Qt)[0, 1] > 0.8

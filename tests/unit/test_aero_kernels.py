@@ -155,6 +155,42 @@ def test_edge_states_are_finite(name):
     assert np.all(out[0][zero] == 0.0) and np.all(out[1][zero] == 0.0) and out[6][zero].all()
 
 
+def test_nodes_on_tip_and_hub_take_aerodyns_fixed_inductions():
+    # OpenFAST blade files put nodes on the hub and the tip, where the Prandtl factor is
+    # 0 for every phi; AeroDyn fixes a = 1, a' = 0 there, so the section sees the
+    # in-plane flow only (phi = 0, W = vt). Reference loads from that definition.
+    from towerwind.turbine import load_turbine
+
+    t = load_turbine("windpact-1.5mw")
+    rot = t.rotor
+    r = np.concatenate([[rot.hub_radius], rot.radius, [rot.tip_radius]])
+    ids = np.concatenate([[rot.airfoil_id[0]], rot.airfoil_id, [rot.airfoil_id[-1]]])
+    tw = np.concatenate([[rot.twist_deg[0]], rot.twist_deg, [rot.twist_deg[-1]]])
+    ch = np.concatenate([[rot.chord[0]], rot.chord, [rot.chord[-1]]])
+    x = np.concatenate([[rot.hub_radius], 0.5 * (r[1:] + r[:-1]), [rot.tip_radius]])
+    nodes = t.replace(rotor=rot.replace(radius=r, airfoil_id=ids, twist_deg=tw, chord=ch,
+                                        element_length=np.diff(x)))
+    p = pack_rotor(nodes)
+    om, pitch = 20.46 * math.pi / 30.0, math.radians(11.0)
+    for i in (0, r.size - 1):
+        vt = om * r[i]
+        fn, ft, a, ap, phi, alpha, conv = K.element_loads(*p, 14.0, vt, pitch, i)
+        af = rot.airfoils[int(ids[i])]
+        aoa = -(math.radians(tw[i]) + pitch)
+        cl = np.interp(math.degrees(aoa), af.alpha_deg, af.cl)
+        cd = np.interp(math.degrees(aoa), af.alpha_deg, af.cd)
+        q = 0.5 * t.air_density * vt ** 2 * ch[i]
+        assert conv and a == 1.0 and ap == 0.0 and phi == 0.0
+        assert alpha == pytest.approx(aoa, abs=1e-12)
+        assert fn == pytest.approx(q * cl, rel=1e-9, abs=1e-9)
+        assert ft == pytest.approx(-q * cd, rel=1e-9)
+    # the interior nodes are solved as before: identical to the 15-element rotor's
+    for j in (1, 8, r.size - 2):
+        k_nodes = K.element_loads(*p, 14.0, om * r[j], pitch, j)
+        k_ref = K.element_loads(*pack_rotor(t), 14.0, om * r[j], pitch, j - 1)
+        assert k_nodes == k_ref
+
+
 def test_parked_rotor_is_continuous_in_vt(wp):
     # Parked, feathered blade in axial wind: vt -> 0 from either side.
     pitch = math.radians(88.0)

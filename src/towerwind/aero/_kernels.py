@@ -118,6 +118,7 @@ __all__ = [
     "FLAG_HUB_LOSS_LOCAL_RADIUS",
     "FLAG_TANGENTIAL_INDUCTION",
     "FLAG_TIP_LOSS",
+    "LOSS_CONST_ZERO",
     "MAX_ITER",
     "PHI_EPS",
     "PHI_TOL",
@@ -147,6 +148,10 @@ MAX_ITER = 100
 #: of which N_SCAN_BRAKE + 1 in the propeller-brake part (-pi/4, -eps].
 N_SCAN = 96
 N_SCAN_BRAKE = 12
+#: A tip/hub-loss constant ``B (R - r) / (2 r)`` at or below this is zero: the node sits
+#: on the tip or hub and gets AeroDyn's fixed inductions (a = 1, a' = 0). AeroDyn's test
+#: is ``EqualRealNos(const, 0)``, i.e. 100 eps / 2 in double precision.
+LOSS_CONST_ZERO = 50.0 * 2.220446049250313e-16
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -390,6 +395,20 @@ def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_b
     # (thesis eq 2.27, flag FLAG_HUB_LOSS_LOCAL_RADIUS).
     hub_den = r if flags[FLAG_HUB_LOSS_LOCAL_RADIUS] != 0 else hub_radius
     hub_c = n_blades * (r - hub_radius) / (2.0 * hub_den) if hub_den > 0.0 else 0.0
+    if ((flags[FLAG_TIP_LOSS] != 0 and abs(tip_c) <= LOSS_CONST_ZERO)
+            or (flags[FLAG_HUB_LOSS] != 0 and abs(hub_c) <= LOSS_CONST_ZERO)):
+        # A node on the tip (or hub) itself, as OpenFAST blade files have: F = 0 for
+        # every phi, the momentum balance is degenerate and any "root" is spurious
+        # (it gave |ft| up to 4e7 N/m at the WindPACT tip). AeroDyn fixes the
+        # inductions there, a = 1 and a' = 0 (BEMT "FixedInductions"): the section
+        # sees the in-plane flow only, phi = 0, W = |vt|.
+        phi = 0.0 if sy > 0.0 else _PI
+        alpha = phi - theta
+        cl, cd = polar_coefficients(alpha, row, alpha_tab, cl_tab, cd_tab, n_alpha)
+        q = 0.5 * rho * vym * vym * chord
+        ct = cl * math.sin(phi) - cd * math.cos(phi)
+        alpha = (alpha + _PI) % _TWO_PI - _PI
+        return q * cl * math.cos(phi) * cos_precone, q * ct, 1.0, 0.0, phi, alpha, True
 
     # Bracket search from the induction-free angle phi_g outwards, so that with
     # several roots the one connected to the unloaded state is taken (Ning's
