@@ -137,16 +137,12 @@ def main() -> None:
 
 
 
-def thrust_floor() -> None:
+def _protocol_records():
+    """(case, BEM surface, calibration record's thrust scale, record) per protocol pair."""
     from towerwind.estimate import AeroSurface
     from towerwind.estimate.inverse_aero import calibrate_scales
-    from towerwind.evaluate.metrics import thrust_mean_abs_error_percent
     from towerwind.turbine import load_turbine
 
-    print("\nthrust error floor (%), t >= 60 s")
-    print("| record | BEM at true wind, calibration record's k_T | same, record's own k_T "
-          "| RtAeroFxh content above 1 Hz |")
-    print("|---|---|---|---|")
     surfaces = {}
     for case, cal in CASES_OF_PROTOCOL.items():
         name = "nrel-5mw" if case.startswith("NREL") else "windpact-1.5mw"
@@ -156,7 +152,17 @@ def thrust_floor() -> None:
         t, surf = surfaces[name]
         k_cal = calibrate_scales(surf, read_record(DATA / cal / f"{cal}.outb"),
                                  turbine=t)["thrust_scale"]
-        ds = read_record(DATA / case / f"{case}.outb")
+        yield case, surf, k_cal, read_record(DATA / case / f"{case}.outb")
+
+
+def thrust_floor() -> None:
+    from towerwind.evaluate.metrics import thrust_mean_abs_error_percent
+
+    print("\nthrust error floor (%), t >= 60 s")
+    print("| record | BEM at true wind, calibration record's k_T | same, record's own k_T "
+          "| RtAeroFxh content above 1 Hz |")
+    print("|---|---|---|---|")
+    for case, surf, k_cal, ds in _protocol_records():
         keep = ds["time"].values >= T_MIN
         dt = float(np.median(np.diff(ds["time"].values)))
         F = channel_si(ds, "RtAeroFxh")[keep]
@@ -178,10 +184,7 @@ def _fir(x: np.ndarray, taps: int, lead: int = 0) -> np.ndarray:
 
 
 def thrust_tower_bound() -> None:
-    from towerwind.estimate import AeroSurface
-    from towerwind.estimate.inverse_aero import calibrate_scales
     from towerwind.evaluate.metrics import thrust_mean_abs_error_percent
-    from towerwind.turbine import load_turbine
 
     taps = 300
     print("\nthrust error (%) of k_T F_BEM(true wind) + a linear FIR of the tower channels, "
@@ -189,16 +192,7 @@ def thrust_tower_bound() -> None:
     print("| record | no FIR | causal, TTDspFA | causal, TTDspFA + YawBrTAxp "
           "| centred +-1.5 s, TTDspFA | centred, TTDspFA + YawBrTAxp |")
     print("|---|---|---|---|---|---|")
-    surfaces = {}
-    for case, cal in CASES_OF_PROTOCOL.items():
-        name = "nrel-5mw" if case.startswith("NREL") else "windpact-1.5mw"
-        if name not in surfaces:
-            t = load_turbine(name)
-            surfaces[name] = (t, AeroSurface.from_turbine(t))
-        t, surf = surfaces[name]
-        k_cal = calibrate_scales(surf, read_record(DATA / cal / f"{cal}.outb"),
-                                 turbine=t)["thrust_scale"]
-        ds = read_record(DATA / case / f"{case}.outb")
+    for case, surf, k_cal, ds in _protocol_records():
         keep = ds["time"].values >= T_MIN
         F = channel_si(ds, "RtAeroFxh")
         Fb = k_cal * surf.thrust(channel_si(ds, "RtVAvgxh"), channel_si(ds, "RotSpeed"),

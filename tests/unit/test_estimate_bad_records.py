@@ -6,10 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
-import scipy.linalg
 import xarray as xr
+from _tower_models import one_mode_tower_model
 
-from towerwind.estimate import TowerModel
 from towerwind.estimate.pipeline import (
     check_record_plausibility,
     check_scoring_window,
@@ -21,15 +20,7 @@ from towerwind.turbine import load_turbine
 T5 = load_turbine("nrel-5mw")
 
 
-def _model():
-    w, z, dt = 2 * np.pi * 0.34, 0.05, 0.01
-    Ac = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
-    Bc = np.array([[0.0], [w * w]])
-    M = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((1, 3))]]) * dt)
-    return TowerModel(A=M[:2, :2], B=M[:2, 2:], C=[[1.0, 0.0]], D=[[0.0]], dt=dt,
-                      output_names=("TTDspFA",), input_scale=1e5, input_offset=4.5e5,
-                      output_scale=[0.05], output_offset=[0.27],
-                      process_cov=1e-5 * np.eye(2), turbine="nrel-5mw")
+_model = one_mode_tower_model
 
 
 def _record(n=2000, *, rpm=12.1, pitch_deg=8.0, gentq_knm=43.09, defl=0.27, pitch_unit="deg",

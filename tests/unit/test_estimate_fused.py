@@ -8,22 +8,14 @@ import numpy as np
 import pytest
 import scipy.linalg
 import xarray as xr
+from _tower_models import one_mode_tower_model
 
 from towerwind.estimate import AeroSurface, DynamicCorrection, TowerModel
 from towerwind.estimate import _kernels as kn
 from towerwind.estimate.fused import FusedEstimator, _row_ranges
 from towerwind.exceptions import ConfigurationError
 
-
-def _model(dt=0.01):
-    w, z = 2 * np.pi * 0.34, 0.05
-    Ac = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
-    Bc = np.array([[0.0], [w * w]])
-    M = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((1, 3))]]) * dt)
-    return TowerModel(A=M[:2, :2], B=M[:2, 2:], C=[[1.0, 0.0]], D=[[0.0]], dt=dt,
-                      output_names=("TTDspFA",), input_scale=1e5, input_offset=4.5e5,
-                      output_scale=[0.05], output_offset=[0.27],
-                      process_cov=1e-5 * np.eye(2), turbine="nrel-5mw")
+_model = one_mode_tower_model
 
 
 def _dense_model(dt=0.01, seed=3):

@@ -376,6 +376,23 @@ def _brent(lo, hi, flo, fhi, vxm, vym, sx, sy, sigma_p, tip_c, hub_c, theta, row
     return b, False
 
 
+@njit(**_JIT_INLINE)
+def _in_plane_loads(theta, sy, vym, chord, rho, cos_precone, row, alpha_tab, cl_tab, cd_tab,
+                    n_alpha):
+    """Loads of a section that sees the in-plane flow only (V_x (1 - a) = 0).
+
+    phi = 0 (pi when the section moves backwards), W = |v_t|. Returns
+    (fn, ft, phi, alpha wrapped to [-pi, pi), cl).
+    """
+    phi = 0.0 if sy > 0.0 else _PI
+    alpha = phi - theta
+    cl, cd = polar_coefficients(alpha, row, alpha_tab, cl_tab, cd_tab, n_alpha)
+    q = 0.5 * rho * vym * vym * chord
+    ct = cl * math.sin(phi) - cd * math.cos(phi)
+    alpha = (alpha + _PI) % _TWO_PI - _PI
+    return q * cl * math.cos(phi) * cos_precone, q * ct, phi, alpha, cl
+
+
 @njit(**_JIT)
 def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_blades,
                    hub_radius, tip_radius, cos_precone, rho, flags, vx, vt, pitch):
@@ -402,13 +419,9 @@ def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_b
         # (it gave |ft| up to 4e7 N/m at the WindPACT tip). AeroDyn fixes the
         # inductions there, a = 1 and a' = 0 (BEMT "FixedInductions"): the section
         # sees the in-plane flow only, phi = 0, W = |vt|.
-        phi = 0.0 if sy > 0.0 else _PI
-        alpha = phi - theta
-        cl, cd = polar_coefficients(alpha, row, alpha_tab, cl_tab, cd_tab, n_alpha)
-        q = 0.5 * rho * vym * vym * chord
-        ct = cl * math.sin(phi) - cd * math.cos(phi)
-        alpha = (alpha + _PI) % _TWO_PI - _PI
-        return q * cl * math.cos(phi) * cos_precone, q * ct, 1.0, 0.0, phi, alpha, True
+        fn, ft, phi, alpha, _ = _in_plane_loads(theta, sy, vym, chord, rho, cos_precone,
+                                                row, alpha_tab, cl_tab, cd_tab, n_alpha)
+        return fn, ft, 1.0, 0.0, phi, alpha, True
 
     # Bracket search from the induction-free angle phi_g outwards, so that with
     # several roots the one connected to the unloaded state is taken (Ning's
@@ -468,14 +481,9 @@ def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_b
         # No axial flow and no root: the induction-free in-plane state is the
         # solution when the section then carries no axial force (c_l = 0, e.g.
         # a cylinder); otherwise it is flagged.
-        phi = 0.0 if sy > 0.0 else _PI
-        alpha = phi - theta
-        cl, cd = polar_coefficients(alpha, row, alpha_tab, cl_tab, cd_tab, n_alpha)
-        q = 0.5 * rho * vym * vym * chord
-        ct = cl * math.sin(phi) - cd * math.cos(phi)
-        alpha = (alpha + _PI) % _TWO_PI - _PI
-        return (q * cl * math.cos(phi) * cos_precone, q * ct, 0.0, 0.0, phi, alpha,
-                abs(cl) <= 1e-12)
+        fn, ft, phi, alpha, cl = _in_plane_loads(theta, sy, vym, chord, rho, cos_precone,
+                                                 row, alpha_tab, cl_tab, cd_tab, n_alpha)
+        return fn, ft, 0.0, 0.0, phi, alpha, abs(cl) <= 1e-12
     else:
         # No sign change in any bracket: report the geometric (induction-free)
         # angle, flagged; callers must not use it silently.
