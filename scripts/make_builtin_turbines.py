@@ -8,6 +8,7 @@ Run from the project root::
   from ``windpact15/``; structure, masses, drivetrain, tower (the substituted
   WP1.5A08V03 tower) and controller (ServoDyn simple VS + pitch.ipt) from the
   OpenFAST WindPACT deck.
+  The deck's unsteady-airfoil constants go with the thesis polars of the same names.
 - nrel-5mw: everything from the OpenFAST NREL 5MW deck; the controller constants
   are those of the baseline DISCON (Jonkman et al. 2009, NREL/TP-500-38060, table 7-1),
   which is compiled code and so cannot be read from the deck.
@@ -39,7 +40,10 @@ def windpact(shared: Path) -> None:
     blade = np.genfromtxt(wp / "blade.csv", delimiter=",", names=True)
     names = ["cylinder", "s818_2703", "s825_2103", "s826_1603"]
     airfoils = tuple(read_polar_csv(wp / f"airfoil{i + 1}.csv", name=names[i]) for i in range(4))
-    airfoils = tuple(a.replace(source="") for a in airfoils)
+    # the same airfoils as the deck's: carry its unsteady-airfoil constants (AeroDyn ran
+    # UA_Mod 3 in every reference record), so the BEM uses UA's steady-state polar
+    ua = {a.name: a.unsteady for a in t.rotor.airfoils}
+    airfoils = tuple(a.replace(source="", unsteady=ua.get(a.name)) for a in airfoils)
     rotor = Rotor(
         n_blades=3,
         hub_radius=1.75,

@@ -38,6 +38,13 @@ def grid(ref):
     return L, B, np.asarray(s["CT"]), np.asarray(s["CP"])
 
 
+def _static_polars():
+    # CCBlade ran the static tables; the built-in turbine's default polar is the steady
+    # state of AeroDyn's unsteady airfoil model (docs/aero.md), so switch it off here.
+    t = load_turbine("windpact-1.5mw")
+    return t.replace(aero_options={**t.aero_options, "unsteady_steady_state": False})
+
+
 def _surface(turbine, L, B, u=10.0):
     rpm = L * u / turbine.rotor.tip_radius * 30 / np.pi
     return rotor_loads(turbine, u, rpm, B, quadrature="trapezoid")
@@ -60,7 +67,7 @@ def _ccblade_smoothed(turbine):
 
 def test_reproduces_ccblade_surface_with_its_polar_smoothing_and_quadrature(ref, grid):
     L, B, CT, CP = grid
-    t = _ccblade_smoothed(load_turbine("windpact-1.5mw"))
+    t = _ccblade_smoothed(_static_polars())
     ds = _surface(t, L, B)
     assert bool(ds.converged.all())
     # whole 40 x 40 surface, lambda 2-14, beta -2..30 deg incl. negative thrust
@@ -75,7 +82,7 @@ def test_reproduces_ccblade_surface_with_its_polar_smoothing_and_quadrature(ref,
 
 def test_thesis_polars_thrust_coefficient_within_0p01(grid):
     L, B, CT, CP = grid
-    ds = _surface(load_turbine("windpact-1.5mw"), L, B)
+    ds = _surface(_static_polars(), L, B)
     region = (L >= 4) & (L <= 12) & (B >= -2) & (B <= 15)
     d = np.abs(ds.CT.values - CT)
     assert d[region & (CT >= 0)].max() < 0.01
@@ -86,7 +93,7 @@ def test_thesis_polars_thrust_coefficient_within_0p01(grid):
 
 def test_thesis_polars_power_coefficient(grid):
     L, B, CT, CP = grid
-    ds = _surface(load_turbine("windpact-1.5mw"), L, B)
+    ds = _surface(_static_polars(), L, B)
     d = np.abs(ds.CP.values - CP)
     # lambda <= 7 (and all pitches to 15 deg): within 0.01
     assert d[(L >= 4) & (L <= 7) & (B >= -2) & (B <= 15)].max() < 0.01
@@ -97,7 +104,7 @@ def test_thesis_polars_power_coefficient(grid):
 
 
 def test_thrust_at_reference_point_and_pitch_sweep_within_2_percent(ref):
-    t = load_turbine("windpact-1.5mw")
+    t = _static_polars()
     op = ref["operating_point"]
     ds = rotor_loads(t, op["wind_speed"], op["rotor_speed_rpm"], op["pitch_deg"],
                      quadrature="trapezoid")
@@ -114,7 +121,7 @@ def test_element_sum_quadrature_carries_the_outer_half_elements(ref):
     # Our default sums f_j dr_j (each element carries its centre load to its
     # edges); CCBlade's trapezoid drops linearly to zero load over the outer
     # half elements. Their difference is exactly the half-element triangles.
-    t = load_turbine("windpact-1.5mw")
+    t = _static_polars()
     op = ref["operating_point"]
     el = rotor_loads(t, op["wind_speed"], op["rotor_speed_rpm"], op["pitch_deg"],
                      per_element=True)

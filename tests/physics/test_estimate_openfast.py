@@ -61,13 +61,15 @@ def _truth(ds, name):
 def test_thrust_calibration_removes_the_bem_bias(setup):
     s = setup
     k = calibrate_thrust_scale(s["surface"], s["train"])
-    assert 0.88 < k < 0.98  # steady BEM over-predicts the AeroDyn thrust by a few percent
+    # the steady BEM (with UA's steady-state polars) over-predicts AeroDyn's thrust by
+    # 2-3 % (static polars: 6 %)
+    assert 0.94 < k < 0.99
     ds = s["tests"]["NREL5MW_U14_TIB_s1401"]
     F, keep = _truth(ds, "RtAeroFxh")
     U, _ = _truth(ds, "RtVAvgxh")
     raw, _ = TableInverse(s["surface"]).wind_speed(F, ds.isel(time=keep))
     cal, _ = TableInverse(s["surface"], thrust_scale=k).wind_speed(F, ds.isel(time=keep))
-    assert wind_metrics(raw, U, 0.01)["wind_bias_mps"] < -0.2
+    assert wind_metrics(raw, U, 0.01)["wind_bias_mps"] < -0.1
     assert abs(wind_metrics(cal, U, 0.01)["wind_bias_mps"]) < 0.1
 
 

@@ -58,10 +58,13 @@ def test_estimate_cli_meets_the_targets_without_naming_a_calibration(openfast_di
     for base in ("hub_anemometer", "rotor-ekf"):
         b = out["baselines"][base]
         assert m["wind_rmse_mps"] < b["wind_rmse_mps"] and m["wind_lag_s"] < b["wind_lag_s"]
-    # reported without the calibration too: the steady BEM's bias (it over-predicts
-    # the AeroDyn thrust, so the inverse reads the wind low) is what the calibration removes
+    # reported without the calibration too (no thrust/torque scales, no dynamic
+    # correction): worse in wind and thrust. With UA's steady-state polars the steady
+    # BEM is within 2-3 % of AeroDyn, so the uncalibrated bias is small (measured
+    # +0.04 / -0.08 m/s; static polars: -0.2 to -0.35 m/s).
     plain = out["without_calibration"]["fused"]
-    assert plain["wind_bias_mps"] < -0.05 and plain["wind_rmse_mps"] > m["wind_rmse_mps"]
+    assert plain["wind_rmse_mps"] > m["wind_rmse_mps"]
+    assert plain["thrust_mean_abs_error_percent"] > m["thrust_mean_abs_error_percent"]
     assert out_nc.is_file()
 
 

@@ -159,6 +159,7 @@ def test_nodes_on_tip_and_hub_take_aerodyns_fixed_inductions():
     # OpenFAST blade files put nodes on the hub and the tip, where the Prandtl factor is
     # 0 for every phi; AeroDyn fixes a = 1, a' = 0 there, so the section sees the
     # in-plane flow only (phi = 0, W = vt). Reference loads from that definition.
+    from towerwind.aero import effective_airfoils
     from towerwind.turbine import load_turbine
 
     t = load_turbine("windpact-1.5mw")
@@ -175,7 +176,7 @@ def test_nodes_on_tip_and_hub_take_aerodyns_fixed_inductions():
     for i in (0, r.size - 1):
         vt = om * r[i]
         fn, ft, a, ap, phi, alpha, conv = K.element_loads(*p, 14.0, vt, pitch, i)
-        af = rot.airfoils[int(ids[i])]
+        af = effective_airfoils(t)[int(ids[i])]  # the tables the kernel holds
         aoa = -(math.radians(tw[i]) + pitch)
         cl = np.interp(math.degrees(aoa), af.alpha_deg, af.cl)
         cd = np.interp(math.degrees(aoa), af.alpha_deg, af.cd)

@@ -138,13 +138,16 @@ def test_polar_file_reference(tmp_path: Path, shared_data: Path):
     import shutil
 
     def edit(d):
-        d["rotor"]["airfoils"][1] = {"name": "s818", "polar_file": "airfoil2.csv"}
+        d["rotor"]["airfoils"][1] = {"name": "s818", "polar_file": "airfoil2.csv",
+                                     "unsteady": {"alpha0_deg": -5.31, "c_nalpha": 6.1,
+                                                  "cd0": 0.0082}}
 
     p = _edited(tmp_path, edit)
     shutil.copy(shared_data / "windpact15" / "airfoil2.csv", tmp_path / "airfoil2.csv")
     t = load_turbine(p)
     ref = np.genfromtxt(shared_data / "windpact15" / "airfoil2.csv", delimiter=",", names=True)
     np.testing.assert_allclose(t.rotor.airfoils[1].cl, ref["cl"])
+    assert t.rotor.airfoils[1].unsteady["c_nalpha"] == 6.1  # kept next to a polar file
 
 
 def test_unsupported_suffix(tmp_path: Path):

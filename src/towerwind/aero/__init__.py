@@ -16,9 +16,11 @@ from __future__ import annotations
 
 from towerwind.aero.bem import (
     AERO_OPTION_KEYS,
+    POLAR_OPTION_KEYS,
     BemSolution,
     PackedRotor,
     aero_flags,
+    effective_airfoils,
     element_loads,
     pack_rotor,
     power_coefficient,
@@ -29,6 +31,7 @@ from towerwind.aero.bem import (
     torque_coefficient,
 )
 from towerwind.aero.plots import plot_coefficient_contours, plot_tsr_slices
+from towerwind.aero.polars import ua_steady_coefficients, ua_steady_polar
 from towerwind.aero.surfaces import (
     coefficient_surface,
     read_rosco_cp_ct_cq,
@@ -37,10 +40,12 @@ from towerwind.aero.surfaces import (
 
 __all__ = [
     "AERO_OPTION_KEYS",
+    "POLAR_OPTION_KEYS",
     "BemSolution",
     "PackedRotor",
     "aero_flags",
     "coefficient_surface",
+    "effective_airfoils",
     "element_loads",
     "pack_rotor",
     "plot_coefficient_contours",
@@ -52,5 +57,7 @@ __all__ = [
     "solve_bem",
     "thrust_coefficient",
     "torque_coefficient",
+    "ua_steady_coefficients",
+    "ua_steady_polar",
     "write_rosco_cp_ct_cq",
 ]

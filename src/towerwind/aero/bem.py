@@ -31,9 +31,11 @@ from towerwind.turbine import Turbine, load_turbine
 
 __all__ = [
     "AERO_OPTION_KEYS",
+    "POLAR_OPTION_KEYS",
     "BemSolution",
     "PackedRotor",
     "aero_flags",
+    "effective_airfoils",
     "element_loads",
     "pack_rotor",
     "power_coefficient",
@@ -52,6 +54,12 @@ AERO_OPTION_KEYS = (
     "drag_in_axial_induction",
     "drag_in_tangential_induction",
 )
+
+#: Aero options that act on the airfoil tables rather than on the kernel (missing -> on):
+#: ``unsteady_steady_state``: airfoils carrying unsteady-model constants
+#: (``Airfoil.unsteady``) use the polar AeroDyn's Beddoes-Leishman UA settles to in
+#: steady flow (:func:`towerwind.aero.polars.ua_steady_polar`).
+POLAR_OPTION_KEYS = ("unsteady_steady_state",)
 
 #: Below this many operating points the serial kernel is used (thread start-up
 #: costs more than it saves).
@@ -157,12 +165,19 @@ def aero_flags(turbine: Turbine) -> np.ndarray:
         An unknown key (typo) or a value that is not a bool.
     """
     opts = dict(turbine.aero_options)
-    unknown = sorted(set(opts) - set(AERO_OPTION_KEYS))
+    known = AERO_OPTION_KEYS + POLAR_OPTION_KEYS
+    unknown = sorted(set(opts) - set(known))
     if unknown:
         raise ConfigurationError(
             f"turbine {turbine.name!r}: unknown aero_options key(s) {unknown}; "
-            f"known: {list(AERO_OPTION_KEYS)}"
+            f"known: {list(known)}"
         )
+    for key in POLAR_OPTION_KEYS:
+        if key in opts and not isinstance(opts[key], bool | np.bool_):
+            raise ConfigurationError(
+                f"turbine {turbine.name!r}: aero_options[{key!r}] must be true/false, "
+                f"got {opts[key]!r}"
+            )
     out = np.ones(len(AERO_OPTION_KEYS), dtype=np.int64)
     for i, key in enumerate(AERO_OPTION_KEYS):
         v = opts.get(key, True)
@@ -172,6 +187,19 @@ def aero_flags(turbine: Turbine) -> np.ndarray:
             )
         out[i] = int(bool(v))
     return out
+
+
+def effective_airfoils(turbine: Turbine) -> tuple:
+    """The polars the BEM uses: the static tables, or for airfoils with unsteady-model
+    constants and ``aero_options["unsteady_steady_state"]`` on (the default), the
+    steady state of AeroDyn's Beddoes-Leishman UA (:func:`~towerwind.aero.polars.ua_steady_polar`).
+    """
+    from towerwind.aero.polars import ua_steady_polar
+
+    aero_flags(turbine)  # validates the options
+    if not bool(turbine.aero_options.get("unsteady_steady_state", True)):
+        return tuple(turbine.rotor.airfoils)
+    return tuple(ua_steady_polar(af) for af in turbine.rotor.airfoils)
 
 
 def quadrature_weights(turbine: Turbine, quadrature: str = "elements") -> np.ndarray:
@@ -244,13 +272,14 @@ def pack_rotor(turbine: Turbine | str, *, air_density: float | None = None,
     rho = optional_density(air_density, t.air_density)
     rot = t.rotor
     cos_pc = float(np.cos(np.radians(rot.precone_deg)))
-    n_max = max(af.alpha_deg.size for af in rot.airfoils)
-    n_af = len(rot.airfoils)
+    airfoils = effective_airfoils(t)
+    n_max = max(af.alpha_deg.size for af in airfoils)
+    n_af = len(airfoils)
     alpha_tab = np.empty((n_af, n_max))
     cl_tab = np.empty((n_af, n_max))
     cd_tab = np.empty((n_af, n_max))
     n_alpha = np.empty(n_af, dtype=np.int64)
-    for i, af in enumerate(rot.airfoils):
+    for i, af in enumerate(airfoils):
         n = af.alpha_deg.size
         n_alpha[i] = n
         alpha_tab[i, :n] = np.radians(af.alpha_deg)

@@ -23,6 +23,7 @@ File format (YAML, SI units, angles in degrees)::
           alpha_deg: [...]        # or: polar_file: airfoil2.csv (alpha_deg, cl, cd[, cm])
           cl: [...]
           cd: [...]
+          unsteady: {alpha0_deg: -3.0, c_nalpha: 6.2, cd0: 0.008}   # optional: AeroDyn UA
     drivetrain: {gearbox_ratio, rotor_inertia, generator_inertia, generator_efficiency, ...}
     tower: {height, base_height, station_fraction, mass_density, fa_stiffness, ...}
     nacelle: {nacelle_mass, hub_mass, hub_inertia, ...}
@@ -166,6 +167,8 @@ def turbine_from_dict(data: dict[str, Any], *, source: str = "", base_dir: Path 
             if not pf.is_absolute() and base_dir is not None:
                 pf = base_dir / pf
             a = read_polar_csv(pf, name=af.get("name"))
+            if af.get("unsteady") is not None:
+                a = a.replace(unsteady=af["unsteady"])
             airfoils.append(a)
         else:
             airfoils.append(_build(Airfoil, af, w))

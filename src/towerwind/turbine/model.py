@@ -17,6 +17,7 @@ from towerwind.exceptions import TurbineError
 
 __all__ = [
     "Airfoil",
+    "UA_CONSTANT_KEYS",
     "BladeStructure",
     "Controller",
     "Drivetrain",
@@ -83,6 +84,43 @@ class _Frozen:
         return replace(self, **changes)  # type: ignore[type-var]
 
 
+#: Keys of ``Airfoil.unsteady`` (AeroDyn airfoil-file names in brackets):
+#: ``alpha0_deg`` [alpha0] zero-lift angle (deg), ``c_nalpha`` [C_nalpha] slope of the
+#: normal-force curve (1/rad), ``cd0`` [Cd0] drag at zero lift (-), ``eta_e`` [eta_e]
+#: recovery factor (-; AeroDyn sets it to 1 with FLookup), ``cutout_deg`` [UACutout]
+#: angle beyond which AeroDyn uses the static polar (deg).
+UA_CONSTANT_KEYS = ("alpha0_deg", "c_nalpha", "cd0", "eta_e", "cutout_deg")
+
+
+
+def _check_ua_constants(constants: Any, where: str) -> dict[str, float]:
+    """Validated UA constants (see :data:`UA_CONSTANT_KEYS`); defaults eta_e 1, cutout 45."""
+    if not isinstance(constants, dict):
+        raise TurbineError(f"{where} must be a mapping of {list(UA_CONSTANT_KEYS)}")
+    unknown = sorted(set(constants) - set(UA_CONSTANT_KEYS))
+    if unknown:
+        raise TurbineError(f"{where}: unknown key(s) {unknown}; known: {list(UA_CONSTANT_KEYS)}")
+    out = {"eta_e": 1.0, "cutout_deg": 45.0}
+    for k in UA_CONSTANT_KEYS:
+        if k in constants:
+            out[k] = constants[k]
+        elif k not in out:
+            raise TurbineError(f"{where}: missing {k!r}")
+    for k, v in out.items():
+        try:
+            out[k] = float(v)
+        except (TypeError, ValueError):
+            raise TurbineError(f"{where}.{k} must be a number, got {v!r}") from None
+        if not np.isfinite(out[k]):
+            raise TurbineError(f"{where}.{k} must be finite, got {v!r}")
+    if out["c_nalpha"] <= 0.0:
+        raise TurbineError(f"{where}.c_nalpha must be > 0 (1/rad), got {out['c_nalpha']:g}")
+    if not 0.0 < out["cutout_deg"] <= 180.0:
+        raise TurbineError(f"{where}.cutout_deg must be in (0, 180] deg, got "
+                           f"{out['cutout_deg']:g}")
+    return {k: out[k] for k in UA_CONSTANT_KEYS}
+
+
 @dataclass(frozen=True, eq=False)
 class Airfoil(_Frozen):
     """Static airfoil polar.
@@ -101,6 +139,11 @@ class Airfoil(_Frozen):
         Reynolds number of the table (label only).
     thickness : float, optional
         Relative thickness t/c (label only).
+    unsteady : dict, optional
+        Constants of AeroDyn's Beddoes-Leishman unsteady airfoil model
+        (:data:`UA_CONSTANT_KEYS`). With them, and the turbine's aero option
+        ``unsteady_steady_state`` on, the BEM uses the polar that model settles to in
+        steady flow (:func:`towerwind.aero.polars.ua_steady_polar`).
     """
 
     name: str
@@ -110,6 +153,7 @@ class Airfoil(_Frozen):
     cm: np.ndarray | None = None
     reynolds: float | None = None
     thickness: float | None = None
+    unsteady: dict[str, float] | None = None
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -146,6 +190,8 @@ class Airfoil(_Frozen):
             if cm.size != n:
                 raise TurbineError(f"{_where(src, 'cm')} has {cm.size} values, alpha_deg has {n}")
             _set(self, "cm", cm)
+        if self.unsteady is not None:
+            _set(self, "unsteady", _check_ua_constants(self.unsteady, _where(src, "unsteady")))
 
 
 @dataclass(frozen=True, eq=False)

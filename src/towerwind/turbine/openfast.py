@@ -144,6 +144,32 @@ def read_pitch_ipt(path: str | Path) -> dict[str, Any]:
     }
 
 
+def _number(v: Any) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if np.isfinite(x) else None
+
+
+def _ua_constants(t: dict[str, Any]) -> dict[str, float] | None:
+    """The table's Beddoes-Leishman constants, or None where AeroDyn runs no UA on it.
+
+    AeroDyn leaves UA off on airfoils with C_nalpha = 0 (cylinders). Constants left at
+    "default" (AeroDyn then derives them from the table) are not reproduced here: such
+    an airfoil keeps its static polar.
+    """
+    if not t.get("InclUAdata", False):
+        return None
+    a0, cna, cd0 = (_number(t.get(k)) for k in ("alpha0", "C_nalpha", "Cd0"))
+    if a0 is None or cna is None or cd0 is None or cna <= 0.0:
+        return None
+    eta = _number(t.get("eta_e"))
+    cut = _number(t.get("UACutout"))
+    return {"alpha0_deg": a0, "c_nalpha": cna, "cd0": cd0,
+            "eta_e": 1.0 if eta is None else eta, "cutout_deg": 45.0 if cut is None else cut}
+
+
 def _polars(ad: dict[str, Any], names: list[str]) -> tuple[Airfoil, ...]:
     out = []
     for i, tabs in enumerate(ad["af_data"]):
@@ -162,10 +188,44 @@ def _polars(ad: dict[str, Any], names: list[str]) -> tuple[Airfoil, ...]:
                 cd=np.asarray(t["Cd"], float),
                 cm=None if cm is None else np.asarray(cm, float),
                 reynolds=float(t.get("Re", 0.0)) * 1e6 or None,
+                unsteady=_ua_constants(t),
                 source=f"AeroDyn airfoil {nm}",
             )
         )
     return tuple(out)
+
+
+def _ua_mode_has_steady_state(ad: dict[str, Any]) -> bool:
+    """True for AeroDyn's Beddoes-Leishman UA with the f lookup (UA_Mod 1-3, FLookup),
+    whose steady state :func:`towerwind.aero.polars.ua_steady_polar` reproduces. Other
+    UA models (4-7) keep the static polar here."""
+    mode = _number(ad.get("UA_Mod", ad.get("UAMod", ad.get("AFAeroMod", 0))))
+    if ad.get("AFAeroMod") is not None and "UA_Mod" not in ad and "UAMod" not in ad:
+        mode = 3.0 if _number(ad.get("AFAeroMod")) == 2 else 0.0  # pre-v4 decks
+    return mode in (1.0, 2.0, 3.0) and bool(ad.get("FLookup", True))
+
+
+def _ua_radial_range(ad: dict[str, Any], airfoils: tuple[Airfoil, ...], afid: np.ndarray,
+                     r_over_R: np.ndarray) -> tuple[tuple[Airfoil, ...], np.ndarray]:
+    """Stations outside [UAStartRad, UAEndRad] (fractions of the tip radius) run no UA
+    in AeroDyn: point them to static copies of their airfoils."""
+    lo = _number(ad.get("UAStartRad")) or 0.0
+    hi = _number(ad.get("UAEndRad"))
+    hi = 1.0 if hi is None else hi
+    outside = (r_over_R < lo - 1e-9) | (r_over_R > hi + 1e-9)
+    if not outside.any():
+        return airfoils, afid
+    afs, afid = list(airfoils), afid.copy()
+    static: dict[int, int] = {}
+    for j in np.flatnonzero(outside):
+        k = int(afid[j])
+        if afs[k].unsteady is None:
+            continue
+        if k not in static:
+            static[k] = len(afs)
+            afs.append(afs[k].replace(unsteady=None, name=f"{afs[k].name} (no UA)"))
+        afid[j] = static[k]
+    return tuple(afs), afid
 
 
 def read_openfast_deck(path: str | Path, *, name: str | None = None,
@@ -209,6 +269,9 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
     # AeroDyn nodes sit on root and tip; keep them as stations with half-cell lengths.
     airfoils = _polars(ad, list(ad.get("AFNames", [])))
     afid = np.asarray(adb["BlAFID"], int) - 1
+    ua_on = _ua_mode_has_steady_state(ad)
+    if ua_on:
+        airfoils, afid = _ua_radial_range(ad, airfoils, afid, radius / rt)
     tilt = -float(ed["ShftTilt"])  # ElastoDyn: negative ShftTilt tilts the rotor up
     twr_top = float(ed["TowerHt"])
     hub_height = twr_top + float(ed["Twr2Shft"]) + (-float(ed["OverHang"])) * np.sin(
@@ -285,6 +348,7 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         "tangential_induction": bool(ad.get("TanInd", True)),
         "drag_in_axial_induction": bool(ad.get("AIDrag", True)),
         "drag_in_tangential_induction": bool(ad.get("TIDrag", True)),
+        "unsteady_steady_state": ua_on,
     }
     return Turbine(
         name=name or p.stem,
