@@ -26,7 +26,13 @@ import numpy as np
 from numba import njit
 
 from towerwind.aero import _kernels as K
-from towerwind.aero import coefficient_surface, pack_rotor, rotor_loads, solve_bem
+from towerwind.aero import (
+    coefficient_surface,
+    effective_airfoils,
+    pack_rotor,
+    rotor_loads,
+    solve_bem,
+)
 from towerwind.aero._twin import rotor_loads_twin
 from towerwind.turbine import load_turbine
 
@@ -71,7 +77,8 @@ def _ccblade(turbine, linear_polars: bool):
 
     r = turbine.rotor
     afs = []
-    for af in r.airfoils:
+    # the polars towerwind's kernel holds (with UA constants: their steady state)
+    for af in effective_airfoils(turbine):
         c = CCAirfoil(af.alpha_deg, [1e6], af.cl, af.cd, np.zeros_like(af.cl))
         if linear_polars:
             a = np.radians(af.alpha_deg)
