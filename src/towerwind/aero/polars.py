@@ -142,6 +142,11 @@ def ua_steady_polar(airfoil: Any) -> Any:
     """
     if airfoil.unsteady is None:
         return airfoil
+    # Built once per (immutable) Airfoil object: pack_rotor calls this for every
+    # rotor_loads / coefficient_surface call, and the build costs ~0.2 ms per airfoil.
+    cached = airfoil.__dict__.get("_ua_steady_polar")
+    if cached is not None:
+        return cached
     c = airfoil.unsteady
     cut = min(c["cutout_deg"], 180.0)
     a = np.union1d(airfoil.alpha_deg, np.arange(-cut, cut + 1e-9, POLAR_RESOLUTION_DEG))
@@ -150,5 +155,7 @@ def ua_steady_polar(airfoil: Any) -> Any:
     cl_u, cd_u = ua_steady_coefficients(a, cl, cd, alpha0_deg=c["alpha0_deg"],
                                         c_nalpha=c["c_nalpha"], cd0=c["cd0"],
                                         eta_e=c["eta_e"], cutout_deg=c["cutout_deg"])
-    return airfoil.replace(alpha_deg=a, cl=cl_u, cd=cd_u, cm=None, unsteady=None,
-                           name=f"{airfoil.name} (UA steady state)")
+    out = airfoil.replace(alpha_deg=a, cl=cl_u, cd=cd_u, cm=None, unsteady=None,
+                          name=f"{airfoil.name} (UA steady state)")
+    object.__setattr__(airfoil, "_ua_steady_polar", out)
+    return out
