@@ -275,9 +275,26 @@ def test_cli_point_json():
                                    "20.46", "--pitch", "10", "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
-    assert set(d) == {"thrust_N", "torque_Nm", "power_W", "CT", "CP", "CQ", "tsr", "converged"}
+    assert set(d) == {"thrust_N", "torque_Nm", "power_W", "CT", "CP", "CQ", "tsr", "converged",
+                      "polars"}
     ds = rotor_loads("windpact-1.5mw", 18.0, 20.46, 10.0)
     assert d["thrust_N"] == pytest.approx(float(ds.thrust)) and d["converged"] is True
+    assert d["polars"].startswith("static tables; UA steady state for s818_2703")
+
+
+def test_cli_point_static_polars():
+    from towerwind.cli import app
+
+    # at 28 deg of pitch the outer blade is at negative lift, where the two polars differ
+    args = ["aero", "point", "--wind-speed", "25", "--rotor-speed", "20.46", "--pitch", "28",
+            "--json"]
+    ua = json.loads(CliRunner().invoke(app, args).output)
+    static = json.loads(CliRunner().invoke(app, [*args, "--static-polars"]).output)
+    t = load_turbine("windpact-1.5mw")
+    off = t.replace(aero_options={**t.aero_options, "unsteady_steady_state": False})
+    assert static["polars"] == "static tables"
+    assert static["thrust_N"] == pytest.approx(float(rotor_loads(off, 25.0, 20.46, 28.0).thrust))
+    assert ua["thrust_N"] > 1.05 * static["thrust_N"]
 
 
 def test_cli_surface_writes_files(tmp_path):

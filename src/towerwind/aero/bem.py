@@ -441,6 +441,11 @@ def _settings_attrs(t: Turbine, packed: PackedRotor, include_shaft_tilt: bool) -
     for key, f in zip(AERO_OPTION_KEYS, packed.flags[:len(AERO_OPTION_KEYS)], strict=True):
         attrs[key] = int(f)
     attrs["hub_loss_denominator"] = "local_radius" if packed.flags[5] else "hub_radius"
+    # which polars the loads come from (docs/aero.md, "Airfoil polars")
+    ua = [af.name for af in t.rotor.airfoils if af.unsteady is not None]
+    on = bool(ua) and bool(t.aero_options.get("unsteady_steady_state", True))
+    attrs["polars"] = ("static tables; UA steady state for " + ", ".join(ua)) if on \
+        else "static tables"
     return attrs
 
 

@@ -7,6 +7,12 @@ from pathlib import Path
 import typer
 
 
+def _with_polars(turbine, static: bool):
+    if not static:
+        return turbine
+    return turbine.replace(aero_options={**turbine.aero_options, "unsteady_steady_state": False})
+
+
 def register(app: typer.Typer) -> None:
     sub = typer.Typer(help="Steady BEM aerodynamics: operating points and coefficient surfaces.",
                       no_args_is_help=True)
@@ -23,6 +29,10 @@ def register(app: typer.Typer) -> None:
                                          help="evaluation wind speed (m/s); default rated"),
         quadrature: str = typer.Option("elements", "--quadrature",
                                        help="radial integration: elements | trapezoid"),
+        static_polars: bool = typer.Option(
+            False, "--static-polars",
+            help="use the airfoil tables as they are (as CCBlade and ROSCO's tables do), not the "
+                 "steady state of AeroDyn's unsteady airfoil model (docs/aero.md)"),
     ) -> None:
         """Compute C_P, C_T, C_Q over (TSR, pitch); write NetCDF, ROSCO Cp_Ct_Cq.txt and PNGs."""
         import numpy as np
@@ -38,7 +48,7 @@ def register(app: typer.Typer) -> None:
         from towerwind.turbine import load_turbine
 
         con = Console(stderr=True)
-        t = load_turbine(turbine)
+        t = _with_polars(load_turbine(turbine), static_polars)
         lam = parse_range(tsr, "tsr")
         beta = parse_range(pitch, "pitch")
         with con.status(f"BEM surface {lam.size} x {beta.size} on {t.name} ..."):
@@ -72,17 +82,23 @@ def register(app: typer.Typer) -> None:
         include_shaft_tilt: bool = typer.Option(False, "--shaft-tilt",
                                                 help="use the wind component normal to the "
                                                      "tilted rotor"),
+        static_polars: bool = typer.Option(
+            False, "--static-polars",
+            help="use the airfoil tables as they are, not the steady state of AeroDyn's "
+                 "unsteady airfoil model"),
     ) -> None:
         """Steady BEM thrust, torque, power and coefficients at one operating point."""
         from towerwind.aero import rotor_loads
         from towerwind.cli._common import dumps
+        from towerwind.turbine import load_turbine
 
-        ds = rotor_loads(turbine, wind_speed, rotor_speed, pitch,
-                         include_shaft_tilt=include_shaft_tilt)
+        ds = rotor_loads(_with_polars(load_turbine(turbine), static_polars), wind_speed,
+                         rotor_speed, pitch, include_shaft_tilt=include_shaft_tilt)
         res = {
             "thrust_N": float(ds.thrust), "torque_Nm": float(ds.torque),
             "power_W": float(ds.power), "CT": float(ds.CT), "CP": float(ds.CP),
             "CQ": float(ds.CQ), "tsr": float(ds.tsr), "converged": bool(ds.converged),
+            "polars": ds.attrs["polars"],
         }
         if as_json:
             typer.echo(dumps(res))
