@@ -117,3 +117,33 @@ def test_deck_reader_takes_the_constants_and_the_ua_switch():
     afs, ids = _ua_radial_range({"UAStartRad": 0.2, "UAEndRad": 0.9}, (ua,),
                                 np.zeros(4, int), np.array([0.1, 0.5, 0.85, 0.95]))
     assert ids.tolist() == [1, 0, 0, 1] and afs[1].unsteady is None and len(afs) == 2
+
+
+def test_a_stored_calibration_remembers_its_polars_and_warns_when_they_change():
+    import warnings
+
+    from _tower_models import one_mode_tower_model
+
+    from towerwind.estimate.pipeline import model_calibration, store_calibration
+    from towerwind.exceptions import PlausibilityWarning
+
+    t = load_turbine("nrel-5mw")
+    model = one_mode_tower_model()
+    store_calibration(model, {"thrust_scale": 0.976, "torque_scale": 1.003},
+                      record="s1403.outb", turbine=t)
+    assert model.meta["calibration"]["aero_polars"].startswith("static tables; UA steady")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlausibilityWarning)
+        cal, _ = model_calibration(model, t)  # same polars: silent
+    assert cal["thrust_scale"] == 0.976 and "aero_polars" not in cal
+    static = t.replace(aero_options={**t.aero_options, "unsteady_steady_state": False})
+    with pytest.warns(PlausibilityWarning, match="k_T = 0.976.*UA steady state.*now uses "
+                                                 "'static tables'.*Recalibrate"):
+        model_calibration(model, static)
+    # a model file from before the polars were recorded was calibrated on the static tables
+    del model.meta["calibration"]["aero_polars"]
+    with pytest.warns(PlausibilityWarning, match="made with the BEM on 'static tables'"):
+        model_calibration(model, t)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlausibilityWarning)
+        model_calibration(model, static)

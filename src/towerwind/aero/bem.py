@@ -36,6 +36,7 @@ __all__ = [
     "PackedRotor",
     "aero_flags",
     "effective_airfoils",
+    "polar_description",
     "element_loads",
     "pack_rotor",
     "power_coefficient",
@@ -441,12 +442,19 @@ def _settings_attrs(t: Turbine, packed: PackedRotor, include_shaft_tilt: bool) -
     for key, f in zip(AERO_OPTION_KEYS, packed.flags[:len(AERO_OPTION_KEYS)], strict=True):
         attrs[key] = int(f)
     attrs["hub_loss_denominator"] = "local_radius" if packed.flags[5] else "hub_radius"
-    # which polars the loads come from (docs/aero.md, "Airfoil polars")
-    ua = [af.name for af in t.rotor.airfoils if af.unsteady is not None]
-    on = bool(ua) and bool(t.aero_options.get("unsteady_steady_state", True))
-    attrs["polars"] = ("static tables; UA steady state for " + ", ".join(ua)) if on \
-        else "static tables"
+    attrs["polars"] = polar_description(t)
     return attrs
+
+
+def polar_description(turbine: Turbine) -> str:
+    """Which polars the BEM uses for ``turbine``: ``"static tables"``, or
+    ``"static tables; UA steady state for <airfoils>"`` (docs/aero.md, "Airfoil polars").
+    Stored with calibrations, whose BEM scales hold only for the polars they were made with.
+    """
+    ua = [af.name for af in turbine.rotor.airfoils if af.unsteady is not None]
+    if ua and bool(turbine.aero_options.get("unsteady_steady_state", True)):
+        return "static tables; UA steady state for " + ", ".join(ua)
+    return "static tables"
 
 
 def rotor_loads(turbine: Turbine | str, wind_speed: Any, rotor_speed_rpm: Any, pitch_deg: Any,

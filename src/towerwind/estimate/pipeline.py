@@ -135,7 +135,8 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     return cal
 
 
-_STORED_KEYS = ("record", "turbine", "turbine_fingerprint", "wind_reference_channel")
+_STORED_KEYS = ("record", "turbine", "turbine_fingerprint", "wind_reference_channel",
+                "aero_polars")
 
 
 def store_calibration(model: Any, calibration: dict, *, record: str, turbine: str) -> None:
@@ -156,13 +157,23 @@ def store_calibration(model: Any, calibration: dict, *, record: str, turbine: st
     turbine : Turbine or str
         Turbine the BEM scales belong to; a :class:`~towerwind.turbine.Turbine` also
         stores its physical fingerprint, so that any deck or YAML of the same turbine
-        finds the calibration again.
+        finds the calibration again. The BEM polars the scales were made with are stored
+        too (``"aero_polars"``); :func:`model_calibration` warns when the turbine's differ.
     """
     from towerwind._json import to_jsonable
+    from towerwind.aero.bem import polar_description
+    from towerwind.turbine import Turbine, load_turbine
 
     extra = {"turbine": str(getattr(turbine, "name", turbine))}
-    if hasattr(turbine, "fingerprint"):
+    if isinstance(turbine, Turbine):
         extra["turbine_fingerprint"] = turbine.fingerprint()
+    else:
+        try:
+            turbine = load_turbine(turbine)
+        except Exception:  # a label only: no polars to record
+            turbine = None
+    if turbine is not None:
+        extra["aero_polars"] = polar_description(turbine)
     model.meta["calibration"] = to_jsonable({**dict(calibration), "record": str(record),
                                              **extra})
 
@@ -228,6 +239,7 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
                 raise ConfigurationError(
                     f"{tm.source or 'tower model'} carries a calibration for turbine "
                     f"{owner!r}, not {t.name!r}" + (f": {why}" if why else ""))
+        _check_calibration_polars(stored, t, tm.source or "tower model")
         cal = Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS})
         return cal, f"stored in the model file (calibrated on {stored.get('record', '?')})"
     prov = tm.meta.get("provenance")
@@ -254,6 +266,25 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
             return None, "none"
         return cal, f"made on the model's identification record {src}"
     return None, "none"
+
+
+def _check_calibration_polars(stored: dict, turbine: Any, source: str) -> None:
+    """Warn when a stored calibration was made with other BEM polars than the turbine's.
+
+    Calibrations stored before the polars were recorded (before round 10) were all made
+    with the static tables.
+    """
+    from towerwind.aero.bem import polar_description
+
+    then = str(stored.get("aero_polars", "static tables"))
+    now = polar_description(turbine)
+    if then != now:
+        warnings.warn(
+            f"{source}: its calibration (k_T = {stored.get('thrust_scale', '?')}, k_Q = "
+            f"{stored.get('torque_scale', '?')}) was made with the BEM on '{then}', but the "
+            f"turbine's BEM now uses '{now}' (docs/aero.md, 'Airfoil polars'): the scales can be "
+            "off by several percent. Recalibrate: run `towerwind identify` again, or give "
+            "`--calibration-record`", PlausibilityWarning, stacklevel=3)
 
 
 def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -> None:
