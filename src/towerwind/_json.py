@@ -10,7 +10,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["to_jsonable"]
+__all__ = ["finite_float", "to_jsonable"]
+
+
+def finite_float(x: Any) -> float | None:
+    """``x`` as a float, or None when it is not a finite number (text such as "default",
+    None, NaN, inf)."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
 
 
 def to_jsonable(obj: Any) -> Any:

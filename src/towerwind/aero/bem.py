@@ -198,9 +198,13 @@ def effective_airfoils(turbine: Turbine) -> tuple:
     from towerwind.aero.polars import ua_steady_polar
 
     aero_flags(turbine)  # validates the options
-    if not bool(turbine.aero_options.get("unsteady_steady_state", True)):
+    if not _ua_polars_on(turbine):
         return tuple(turbine.rotor.airfoils)
     return tuple(ua_steady_polar(af) for af in turbine.rotor.airfoils)
+
+
+def _ua_polars_on(turbine: Turbine) -> bool:
+    return bool(turbine.aero_options.get("unsteady_steady_state", True))
 
 
 def quadrature_weights(turbine: Turbine, quadrature: str = "elements") -> np.ndarray:
@@ -452,7 +456,7 @@ def polar_description(turbine: Turbine) -> str:
     Stored with calibrations, whose BEM scales hold only for the polars they were made with.
     """
     ua = [af.name for af in turbine.rotor.airfoils if af.unsteady is not None]
-    if ua and bool(turbine.aero_options.get("unsteady_steady_state", True)):
+    if ua and _ua_polars_on(turbine):
         return "static tables; UA steady state for " + ", ".join(ua)
     return "static tables"
 

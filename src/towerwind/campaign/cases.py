@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from towerwind._cache import atomic_write_text, content_hash, file_digest
+from towerwind._json import finite_float
 from towerwind.campaign.config import CampaignConfig
 
 __all__ = ["prepare_model", "run_case"]
@@ -97,14 +98,6 @@ def prepare_model(cfg: CampaignConfig, model_dir: str | Path, *, progress: bool 
     return path
 
 
-def _finite(x: Any) -> float | None:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
-
-
 def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, *,
              nc_dir: str | None = None, key: str | None = None) -> list[dict[str, Any]]:
     """Run one case and return one row per method (plus the hub-anemometer baseline).
@@ -175,7 +168,7 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
         if fname in est and truth_f is not None:
             row.update(thrust_metrics(est[fname].values[sel], truth_f))
         sps = est.attrs.get(f"samples_per_second_{m}")
-        row["samples_per_second"] = _finite(sps)
+        row["samples_per_second"] = finite_float(sps)
         rows.append(row)
     if "Wind1VelX" in est:
         row = dict(base, method="hub")

@@ -25,6 +25,7 @@ from towerwind.exceptions import (
     InputDataError,
     ModelError,
     PlausibilityWarning,
+    TurbineError,
 )
 
 __all__ = ["BEST_METHOD", "FUSED_METHODS", "METHODS", "Calibration", "calibrate",
@@ -170,7 +171,7 @@ def store_calibration(model: Any, calibration: dict, *, record: str, turbine: st
     else:
         try:
             turbine = load_turbine(turbine)
-        except Exception:  # a label only: no polars to record
+        except TurbineError:  # a label only: no polars to record
             turbine = None
     if turbine is not None:
         extra["aero_polars"] = polar_description(turbine)

@@ -92,7 +92,6 @@ class _Frozen:
 UA_CONSTANT_KEYS = ("alpha0_deg", "c_nalpha", "cd0", "eta_e", "cutout_deg")
 
 
-
 def _check_ua_constants(constants: Any, where: str) -> dict[str, float]:
     """Validated UA constants (see :data:`UA_CONSTANT_KEYS`); defaults eta_e 1, cutout 45."""
     if not isinstance(constants, dict):

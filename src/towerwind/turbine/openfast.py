@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from towerwind._json import finite_float
 from towerwind.exceptions import TurbineError
 from towerwind.turbine.model import (
     Airfoil,
@@ -144,14 +145,6 @@ def read_pitch_ipt(path: str | Path) -> dict[str, Any]:
     }
 
 
-def _number(v: Any) -> float | None:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if np.isfinite(x) else None
-
-
 def _ua_constants(t: dict[str, Any]) -> dict[str, float] | None:
     """The table's Beddoes-Leishman constants, or None where AeroDyn runs no UA on it.
 
@@ -161,11 +154,11 @@ def _ua_constants(t: dict[str, Any]) -> dict[str, float] | None:
     """
     if not t.get("InclUAdata", False):
         return None
-    a0, cna, cd0 = (_number(t.get(k)) for k in ("alpha0", "C_nalpha", "Cd0"))
+    a0, cna, cd0 = (finite_float(t.get(k)) for k in ("alpha0", "C_nalpha", "Cd0"))
     if a0 is None or cna is None or cd0 is None or cna <= 0.0:
         return None
-    eta = _number(t.get("eta_e"))
-    cut = _number(t.get("UACutout"))
+    eta = finite_float(t.get("eta_e"))
+    cut = finite_float(t.get("UACutout"))
     return {"alpha0_deg": a0, "c_nalpha": cna, "cd0": cd0,
             "eta_e": 1.0 if eta is None else eta, "cutout_deg": 45.0 if cut is None else cut}
 
@@ -199,9 +192,10 @@ def _ua_mode_has_steady_state(ad: dict[str, Any]) -> bool:
     """True for AeroDyn's Beddoes-Leishman UA with the f lookup (UA_Mod 1-3, FLookup),
     whose steady state :func:`towerwind.aero.polars.ua_steady_polar` reproduces. Other
     UA models (4-7) keep the static polar here."""
-    mode = _number(ad.get("UA_Mod", ad.get("UAMod", ad.get("AFAeroMod", 0))))
-    if ad.get("AFAeroMod") is not None and "UA_Mod" not in ad and "UAMod" not in ad:
-        mode = 3.0 if _number(ad.get("AFAeroMod")) == 2 else 0.0  # pre-v4 decks
+    if "UA_Mod" in ad or "UAMod" in ad:
+        mode = finite_float(ad.get("UA_Mod", ad.get("UAMod")))
+    else:  # pre-v4 decks: AFAeroMod 2 is Beddoes-Leishman (UAMod in the airfoil files)
+        mode = 3.0 if finite_float(ad.get("AFAeroMod")) == 2 else 0.0
     return mode in (1.0, 2.0, 3.0) and bool(ad.get("FLookup", True))
 
 
@@ -209,8 +203,8 @@ def _ua_radial_range(ad: dict[str, Any], airfoils: tuple[Airfoil, ...], afid: np
                      r_over_R: np.ndarray) -> tuple[tuple[Airfoil, ...], np.ndarray]:
     """Stations outside [UAStartRad, UAEndRad] (fractions of the tip radius) run no UA
     in AeroDyn: point them to static copies of their airfoils."""
-    lo = _number(ad.get("UAStartRad")) or 0.0
-    hi = _number(ad.get("UAEndRad"))
+    lo = finite_float(ad.get("UAStartRad")) or 0.0
+    hi = finite_float(ad.get("UAEndRad"))
     hi = 1.0 if hi is None else hi
     outside = (r_over_R < lo - 1e-9) | (r_over_R > hi + 1e-9)
     if not outside.any():
