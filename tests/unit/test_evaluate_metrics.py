@@ -10,7 +10,9 @@ import scipy.signal
 
 from towerwind.evaluate import (
     COHERENCE_BANDS_HZ,
+    ERROR_BANDS_HZ,
     band_coherence,
+    band_error_rms,
     bias,
     coherence_spectrum,
     correlation,
@@ -224,6 +226,65 @@ def test_band_coherence_errors():
         band_coherence(x, x, 0.05, 0.021, 0.022, nperseg=64)
     with pytest.raises(InputDataError, match="nperseg"):
         band_coherence(x, x, 0.05, 0.1, 0.5, nperseg=10**6)
+
+
+# --- error by frequency band -------------------------------------------------------------
+
+
+def test_band_error_puts_each_sine_in_its_band_and_splits_the_variance():
+    dt = 0.01
+    t = np.arange(0.0, 660.0, dt)
+    rng = np.random.default_rng(31)
+    # one tone per default band (amplitude a -> rms a / sqrt 2), plus a little white noise
+    tones = {"0-0.02": (0.4, 0.005), "0.02-0.1": (0.3, 0.05), "0.1-0.5": (0.2, 0.3),
+             "0.5-1": (0.1, 0.7), "1-nyquist": (0.05, 3.0)}
+    err = sum(a * np.sin(2 * np.pi * f * t + f) for a, f in tones.values())
+    err = err + 0.005 * rng.standard_normal(t.size)
+    true = 12.0 + np.sin(2 * np.pi * 0.01 * t)
+    r = band_error_rms(true + err + 0.3, true, dt)  # the +0.3 bias is in no band
+    assert list(r) == [*tones, "total"]
+    for key, (a, _) in tones.items():
+        assert r[key] == pytest.approx(a / math.sqrt(2.0), rel=0.03, abs=2e-3), key
+    assert r["total"] == pytest.approx(np.std(err), rel=1e-9)
+    # Parseval: the bands tile the spectrum, so their variances add up to the total
+    assert math.fsum(v * v for k, v in r.items() if k != "total") == pytest.approx(
+        r["total"] ** 2, rel=1e-9)
+
+
+def test_band_error_of_white_noise_is_proportional_to_bandwidth():
+    rng = np.random.default_rng(32)
+    dt, n = 0.05, 200_000
+    x = rng.standard_normal(n)
+    r = band_error_rms(x, np.zeros(n), dt, bands=[(0.1, 0.5), (2.0, 4.0), (5.0, None)])
+    nyq = 0.5 / dt
+    for key, width in (("0.1-0.5", 0.4), ("2-4", 2.0), ("5-nyquist", nyq - 5.0)):
+        assert r[key] == pytest.approx(math.sqrt(width / nyq), rel=0.05), key
+
+
+def test_band_error_default_bands_tile_the_spectrum():
+    assert ERROR_BANDS_HZ[0][0] == 0.0 and ERROR_BANDS_HZ[-1][1] is None
+    for (_, hi), (lo, _) in zip(ERROR_BANDS_HZ[:-1], ERROR_BANDS_HZ[1:], strict=True):
+        assert hi == lo
+
+
+def test_band_error_errors():
+    x = np.random.default_rng(0).standard_normal(4000)
+    with pytest.raises(InputDataError, match="Nyquist"):
+        band_error_rms(x, 0 * x, 0.5, bands=[(0.1, 2.0)])
+    with pytest.raises(InputDataError, match="without overlap"):
+        band_error_rms(x, 0 * x, 0.05, bands=[(0.1, 0.5), (0.3, 0.8)])
+    with pytest.raises(InputDataError, match="without overlap"):
+        band_error_rms(x, 0 * x, 0.05, bands=[(0.5, 0.1)])
+    with pytest.raises(InputDataError, match="pairs"):
+        band_error_rms(x, 0 * x, 0.05, bands=[0.1, 0.5])
+    with pytest.raises(InputDataError, match="no bands"):
+        band_error_rms(x, 0 * x, 0.05, bands=[])
+    with pytest.raises(InputDataError, match="no frequency bin"):
+        band_error_rms(x, 0 * x, 0.05, bands=[(0.021, 0.022)])
+    y = x.copy()
+    y[:3990] = np.nan
+    with pytest.raises(InputDataError):
+        band_error_rms(y, 0 * x, 0.05)
 
 
 def test_coherence_spectrum_default_resolution_is_0p01_hz():

@@ -1,8 +1,9 @@
 """Judge estimates against truth: metrics, field maps, spectra, figures and reports.
 
 * :mod:`~towerwind.evaluate.metrics`: thrust error (thesis Table 5.2), RMSE, bias,
-  correlation (eq. 5.1), lag, band coherence, H1 frequency response, Table 5.3 means,
-  and the metric dictionaries ``wind_metrics`` / ``thrust_metrics``.
+  correlation (eq. 5.1), lag, band coherence, error by frequency band, H1 frequency
+  response, Table 5.3 means, and the metric dictionaries ``wind_metrics`` /
+  ``thrust_metrics``.
 * :mod:`~towerwind.evaluate.maps`: mean-wind and correlation maps over the wind field
   (Figs 5.2, 5.3, 5.6), with the field/record time alignment.
 * :mod:`~towerwind.evaluate.spectra`: Welch PSDs and the turbine frequencies (Figs 5.7-5.8).
@@ -29,7 +30,9 @@ from towerwind.evaluate.maps import (
 )
 from towerwind.evaluate.metrics import (
     COHERENCE_BANDS_HZ,
+    ERROR_BANDS_HZ,
     band_coherence,
+    band_error_rms,
     bias,
     coherence_spectrum,
     correlation,
@@ -42,6 +45,7 @@ from towerwind.evaluate.metrics import (
     wind_metrics,
 )
 from towerwind.evaluate.plots import (
+    plot_band_errors,
     plot_correlation_map,
     plot_mean_wind_map,
     plot_spectra,
@@ -59,11 +63,13 @@ from towerwind.evaluate.spectra import (
 
 __all__ = [
     "COHERENCE_BANDS_HZ",
+    "ERROR_BANDS_HZ",
     "EstimatePair",
     "Report",
     "Section",
     "as_wind_field",
     "band_coherence",
+    "band_error_rms",
     "bias",
     "coherence_spectrum",
     "correlation",
@@ -75,6 +81,7 @@ __all__ = [
     "lag_seconds",
     "mean_comparison",
     "mean_wind_map",
+    "plot_band_errors",
     "plot_correlation_map",
     "plot_mean_wind_map",
     "plot_spectra",

@@ -26,7 +26,9 @@ from towerwind.exceptions import InputDataError
 
 __all__ = [
     "COHERENCE_BANDS_HZ",
+    "ERROR_BANDS_HZ",
     "band_coherence",
+    "band_error_rms",
     "bias",
     "coherence_spectrum",
     "correlation",
@@ -44,6 +46,13 @@ COHERENCE_BANDS_HZ: dict[str, tuple[float, float]] = {
     "coherence_low": (0.02, 0.1),
     "coherence_mid": (0.1, 0.5),
 }
+
+#: Frequency bands (Hz) of :func:`band_error_rms`: the coherence bands, the slow part
+#: below them (where the mean and the calibration live), the 3P / blade band and the rest
+#: up to the Nyquist frequency (``None``). Together they split the error variance.
+ERROR_BANDS_HZ: tuple[tuple[float, float | None], ...] = (
+    (0.0, 0.02), (0.02, 0.1), (0.1, 0.5), (0.5, 1.0), (1.0, None),
+)
 
 # A gap-free stretch shorter than this cannot give a meaningful spectrum or lag.
 _MIN_TIME_SERIES = 16
@@ -366,6 +375,93 @@ def band_coherence(est, true, dt, f_lo, f_hi, *, nperseg=None) -> float:
             "use a longer record or a larger nperseg"
         )
     return float(np.mean(cxy[band]))
+
+
+def _band_key(lo: float, hi: float | None) -> str:
+    return f"{lo:g}-{hi:g}" if hi is not None else f"{lo:g}-nyquist"
+
+
+def band_error_rms(est, true, dt, bands=ERROR_BANDS_HZ) -> dict[str, float]:
+    """RMS of the error ``est - true`` (mean removed) in frequency bands.
+
+    Where in the spectrum an estimator loses accuracy. The band variances are sums of
+    the periodogram of the whole gap-free stretch (one DFT, no window), so by Parseval
+    their squares add up exactly to the error variance when the bands tile
+    ``[0, Nyquist]`` (as the default does): a method better "across the spectrum" is
+    lower in every band. The bias is :func:`bias`, in no band.
+
+    Parameters
+    ----------
+    est, true : array_like of shape (n,)
+        Estimate and truth on the same grid (same units, e.g. m/s or N).
+    dt : float (s)
+        Sample interval.
+    bands : sequence of (f_lo, f_hi) (Hz)
+        Increasing, non-overlapping bands, ``f_lo <= f < f_hi``; ``f_hi = None`` means
+        up to and including the Nyquist frequency. Default :data:`ERROR_BANDS_HZ`.
+
+    Returns
+    -------
+    dict of str to float
+        ``"f_lo-f_hi"`` (``"1-nyquist"`` for an open band) to the error RMS in that band,
+        in the units of the inputs; and ``"total"``, the error standard deviation.
+
+    Raises
+    ------
+    InputDataError
+        Bad bands, too few gap-free samples, or a band narrower than the record's
+        frequency resolution ``1 / (n dt)``.
+
+    Examples
+    --------
+    >>> t = np.arange(0, 600, 0.01)
+    >>> e = 0.3 * np.sin(2 * np.pi * 0.25 * t)
+    >>> r = band_error_rms(10 + e, np.full(t.size, 10.0), 0.01)
+    >>> round(r["0.1-0.5"], 3), round(r["0.5-1"], 3)
+    (0.212, 0.0)
+    """
+    dt = positive_scalar(dt, "dt")
+    nyquist = 0.5 / dt
+    try:
+        spec = [(float(lo), None if hi is None else float(hi)) for lo, hi in bands]
+    except (TypeError, ValueError) as exc:
+        raise InputDataError(f"band_error_rms: bands must be (f_lo, f_hi) pairs in Hz, "
+                             f"got {bands!r}") from exc
+    if not spec:
+        raise InputDataError("band_error_rms: no bands given")
+    prev_hi = 0.0
+    for lo, hi in spec:
+        top = nyquist if hi is None else hi
+        if not (np.isfinite(lo) and np.isfinite(top)) or lo < prev_hi - 1e-12 or top <= lo:
+            raise InputDataError(f"band_error_rms: bands must increase without overlap and "
+                                 f"have f_hi > f_lo, got {bands!r}")
+        if top > nyquist * (1.0 + 1e-9):
+            raise InputDataError(f"band_error_rms: band edge {top} Hz exceeds the Nyquist "
+                                 f"frequency {nyquist:g} Hz")
+        prev_hi = top
+    e, t = contiguous_valid(est, true, min_samples=_MIN_TIME_SERIES, what="band_error_rms")
+    err = e - t
+    err = err - err.mean()
+    n = err.size
+    # one-sided periodogram normalised so that its sum is the variance (Parseval)
+    power = np.abs(np.fft.rfft(err)) ** 2 / n**2
+    power[1:(n + 1) // 2] *= 2.0
+    f = np.fft.rfftfreq(n, dt)
+    tol = 1e-9 / (n * dt)
+    out: dict[str, float] = {}
+    for lo, hi in spec:
+        key = _band_key(lo, hi)
+        sel = f >= lo - tol
+        sel &= (f < hi - tol) if hi is not None else (f <= nyquist + tol)
+        if lo <= 0.0:
+            sel &= f > 0.0
+        if not sel.any():
+            raise InputDataError(
+                f"band_error_rms: no frequency bin in {key} Hz: the {n} gap-free samples "
+                f"resolve {1.0 / (n * dt):.3g} Hz; use a longer record or a wider band")
+        out[key] = math.sqrt(float(np.sum(power[sel])))
+    out["total"] = float(np.std(err))
+    return out
 
 
 def transfer_function_estimate(est, true, dt, *, nperseg=None) -> xr.Dataset:
