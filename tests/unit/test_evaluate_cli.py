@@ -10,7 +10,7 @@ import xarray as xr
 from typer.testing import CliRunner
 
 from towerwind.cli import app
-from towerwind.evaluate import estimate_pairs, evaluate_record
+from towerwind.evaluate import band_error_rms, estimate_pairs, evaluate_record
 from towerwind.exceptions import InputDataError
 
 DT = 0.05
@@ -107,6 +107,33 @@ def test_without_field_there_are_no_maps(case, tmp_path):
     assert s["correlation_maps"] == {} and "mean_wind_map" not in s["figures"]
     assert s["mean_comparison"]["RtVAvgxh_est"]["rotor_plane_mean_mps"] is None
     assert any("no wind field" in n for n in s["notes"])
+
+
+def test_wind_error_by_band_is_reported_for_every_wind_estimate(case, tmp_path):
+    _, ds = case
+    s = evaluate_record(ds, tmp_path, t_min=60.0)
+    bands = s["wind_error_by_band"]
+    assert set(bands) == {"RtVAvgxh_est", "Wind1VelX_vs_RtVAvgxh"}
+    keep = ds["time"].values >= 60.0
+    truth = ds["RtVAvgxh"].values[keep]
+    direct = band_error_rms(ds["RtVAvgxh_est"].values[keep], truth, DT)
+    assert bands["RtVAvgxh_est"] == pytest.approx(direct)
+    for v in bands.values():
+        assert sum(x * x for k, x in v.items() if k != "total") == pytest.approx(
+            v["total"] ** 2, rel=1e-9)
+    # est is the truth delayed by tau = 0.3 s: its error spectrum is 4 sin^2(pi f tau)
+    # times the truth's, band by band (up to the edges of the scored window)
+    est = bands["RtVAvgxh_est"]
+    x = truth - truth.mean()
+    f = np.fft.rfftfreq(x.size, DT)
+    p = np.abs(np.fft.rfft(x)) ** 2 / x.size**2 * 2.0
+    for key, lo, hi in (("0.02-0.1", 0.02, 0.1), ("0.1-0.5", 0.1, 0.5), ("0.5-1", 0.5, 1.0)):
+        sel = (f >= lo) & (f < hi)
+        expected = np.sqrt(np.sum(4.0 * np.sin(np.pi * f[sel] * 0.3) ** 2 * p[sel]))
+        assert est[key] == pytest.approx(expected, rel=0.1), key
+    assert est["1-nyquist"] < 0.1 * est["total"]
+    assert s["figures"]["wind_error_bands"] == "wind_error_bands.png"
+    assert (tmp_path / "wind_error_bands.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_record_without_estimates_is_an_error(case, tmp_path):

@@ -28,12 +28,14 @@ from towerwind.evaluate.maps import (
     rotor_disk_mean_wind,
 )
 from towerwind.evaluate.metrics import (
+    band_error_rms,
     mean_comparison,
     thrust_metrics,
     transfer_function_estimate,
     wind_metrics,
 )
 from towerwind.evaluate.plots import (
+    plot_band_errors,
     plot_correlation_map,
     plot_mean_wind_map,
     plot_spectra,
@@ -332,6 +334,22 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
         if rows:
             sec.add_table(rows, caption=f"{kind} metrics")
 
+    # Where in the spectrum each wind estimate loses (the squares add up to the error
+    # variance; the bias is in the table above).
+    band_errors: dict[str, dict[str, float]] = {}
+    for p in [q for q in pairs if q.kind == "wind"]:
+        try:
+            band_errors[p.key] = band_error_rms(values[p.name], values[p.truth], dt)
+        except InputDataError as exc:
+            ctx.notes.append(f"{p.key}: no error-by-band table ({exc})")
+    if band_errors:
+        sec.add_table([{"entry": k, **v} for k, v in band_errors.items()],
+                      caption="wind error RMS (m/s) by frequency band (Hz), mean removed; "
+                              "'total' is the error standard deviation")
+        fig = plot_band_errors(band_errors, title="Wind error by frequency band")
+        figures["wind_error_bands"] = _save(fig, out_dir, "wind_error_bands.png", sec,
+                                            "Wind error RMS per frequency band")
+
     # Time series (Figs 5.4-5.5) and frequency responses.
     sec = report.add_section("Time series")
     for p in [q for q in pairs if not q.baseline]:
@@ -367,7 +385,8 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
         figures["wind_spectra"] = _save(fig, out_dir, "wind_spectra.png", sec,
                                         "Welch PSD with 1P/3P, tower and blade frequencies")
 
-    summary: dict[str, Any] = {"estimates": estimates, "mean_comparison": {},
+    summary: dict[str, Any] = {"estimates": estimates, "wind_error_by_band": band_errors,
+                               "mean_comparison": {},
                                "correlation_maps": {}}
     if wind_field is not None:
         _field_part(ds, sel, t, t_min, wind_field, pairs, values, ctx, report, figures,

@@ -20,6 +20,7 @@ from towerwind.evaluate._atomic import atomic_write
 from towerwind.exceptions import InputDataError
 
 __all__ = [
+    "plot_band_errors",
     "plot_correlation_map",
     "plot_mean_wind_map",
     "plot_spectra",
@@ -284,4 +285,49 @@ def plot_transfer_function(tf: xr.Dataset, *, title="Estimate / truth frequency 
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     fig.suptitle(title)
+    return fig
+
+
+def plot_band_errors(errors: Mapping[str, Mapping[str, float]], *, ylabel="error RMS (m/s)",
+                     title="Error by frequency band") -> Figure:
+    """Grouped bars of each estimate's error RMS per frequency band.
+
+    Parameters
+    ----------
+    errors : mapping of str to mapping of str to float
+        Estimate name to :func:`towerwind.evaluate.band_error_rms` output (the
+        ``"total"`` entry is left out of the bars and shown in the legend).
+    ylabel, title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    InputDataError
+        No estimates, or estimates with different bands.
+    """
+    if not errors:
+        raise InputDataError("plot_band_errors: no estimates")
+    names = list(errors)
+    bands = [k for k in errors[names[0]] if k != "total"]
+    for n in names[1:]:
+        if [k for k in errors[n] if k != "total"] != bands:
+            raise InputDataError(f"plot_band_errors: {n!r} has other bands than {names[0]!r}")
+    fig = _new_figure(max(6.0, 1.2 * len(bands) + 2.0) + 3.5, 4.0)
+    ax = fig.subplots()
+    x = np.arange(len(bands))
+    w = 0.8 / len(names)
+    for i, n in enumerate(names):
+        vals = [errors[n][b] for b in bands]
+        total = errors[n].get("total")
+        label = n if total is None else f"{n} (total {total:.3g})"
+        ax.bar(x + (i - 0.5 * (len(names) - 1)) * w, vals, w, label=label)
+    ax.set_xticks(x, [f"{b} Hz" for b in bands])
+    ax.set_ylabel(ylabel)
+    ax.grid(True, axis="y", alpha=0.3)
+    # outside the axes: with many estimates an inside legend hides the bars
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title(title)
     return fig
