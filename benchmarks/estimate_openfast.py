@@ -14,7 +14,8 @@ from ``towerwind.evaluate.metrics``. Every method is run without (``/uncal``) an
 (``/cal``) the calibration; ``fused-dyn`` exists only calibrated. Baselines: the hub
 anemometer (Wind1VelX), the inverse of the TRUE RtAeroFxh through the (un)calibrated
 steady BEM surface, and the peers' filters when their packages import (see
-``_peers``).
+``_peers``). A second table gives each wind estimate's error RMS per frequency band
+(``towerwind.evaluate.band_error_rms``: where in the spectrum each method loses).
 
     .venv/bin/python benchmarks/estimate_openfast.py [--cases ...] [--out FILE.json]
 """
@@ -33,7 +34,7 @@ from towerwind.estimate import AeroSurface, TableInverse
 from towerwind.estimate.pipeline import calibrate, estimate_record, score
 from towerwind.estimate.tower import identify_modal_tower
 from towerwind.estimate.tuning import DEFAULT_GRIDS, tune_thrust_estimator
-from towerwind.evaluate.metrics import wind_metrics
+from towerwind.evaluate.metrics import band_error_rms, wind_metrics
 from towerwind.io import channel_si, read_record
 from towerwind.sysid import identify_tower
 from towerwind.turbine import load_turbine
@@ -59,6 +60,14 @@ ORDER = ("fused-dyn/cal", "fused-ekf/cal", "fused-ekf/uncal", "rotor-ekf/cal", "
          "augmented/cal", "augmented/uncal", "rls/cal", "rls/uncal", "rls-modal/cal",
          "rls-modal/uncal", "hub_anemometer",
          "true_thrust/uncal", "true_thrust/cal", "welib-tnkf", "rosco-ekf")
+#: rows of the error-by-band table (towerwind.evaluate.band_error_rms, default bands)
+BAND_ORDER = ("fused-dyn/cal", "fused-ekf/cal", "rotor-ekf/cal", "augmented/cal", "rls/cal",
+              "welib-tnkf", "rosco-ekf", "hub_anemometer", "true_thrust/cal")
+
+
+def _bands(U, Ut, keep):
+    """Wind error RMS per frequency band (m/s) of an estimate over the scored window."""
+    return band_error_rms(np.asarray(U, float)[keep], np.asarray(Ut, float)[keep], 0.01)
 
 
 def _peers(ds, keep, case, surf, turbine):
@@ -88,6 +97,7 @@ def _peers(ds, keep, case, surf, turbine):
             print(f"rosco-ekf not run: {e}")
         else:
             res["rosco-ekf"] = wind_metrics(U[keep], Ut[keep], 0.01)
+            res["rosco-ekf"]["error_by_band"] = _bands(U, Ut, keep)
     try:
         U, F, sps = welib_wind_estimate(ds, find_openfast_deck(DATA / case / f"{case}.outb"),
                                         surf, turbine,
@@ -98,6 +108,7 @@ def _peers(ds, keep, case, surf, turbine):
         r = wind_metrics(U[keep], Ut[keep], 0.01)
         r.update(thrust_metrics(F[keep], channel_si(ds, "RtAeroFxh")[keep]))
         r["us_per_step"] = sps * 1e6
+        r["error_by_band"] = _bands(U, Ut, keep)
         res["welib-tnkf"] = r
     return res
 
@@ -149,9 +160,15 @@ def main() -> None:
                                   calibration=c, noise=NOISE, seed=0,
                                   rls_kwargs=tuned["rls"], augmented_kwargs=tuned["augmented"])
             sc = score(est, ds, t_min=60.0)
+            keep = ds["time"].values >= 60
+            Ut = channel_si(ds, "RtVAvgxh")
             for m in meths:
                 res[f"{m}/{tag}"] = sc[m]
+                res[f"{m}/{tag}"]["error_by_band"] = _bands(est[f"RtVAvgxh_{m}_est"].values,
+                                                            Ut, keep)
             res["hub_anemometer"] = sc["hub_anemometer"]
+            res["hub_anemometer"]["error_by_band"] = _bands(channel_si(ds, "Wind1VelX"), Ut,
+                                                            keep)
             est = estimate_record(ds, turbine=t, model=modal, methods=("rls",), surface=surf,
                                   calibration=c, noise=NOISE, seed=0,
                                   rls_kwargs=tuned["rls-modal"])
@@ -162,6 +179,7 @@ def main() -> None:
         for tag, k in (("uncal", 1.0), ("cal", cal["thrust_scale"])):
             U, _ = TableInverse(surf, thrust_scale=k).wind_speed(F, ds)
             res[f"true_thrust/{tag}"] = wind_metrics(U[keep], Ut[keep], 0.01)
+            res[f"true_thrust/{tag}"]["error_by_band"] = _bands(U, Ut, keep)
         res.update(_peers(ds, keep, case, surf, t))
         res["calibration"] = {"thrust_scale": cal["thrust_scale"],
                               "torque_scale": cal["torque_scale"],
@@ -190,6 +208,20 @@ def main() -> None:
                 continue
             vals = [f"{r[k]:.3f}" if k in r and np.isfinite(r[k]) else "" for k in KEYS]
             print(f"| {case} | {m} | " + " | ".join(vals) + " |")
+    # where in the spectrum each method loses (squares add up to the error variance)
+    bands = None
+    for case, res in table.items():
+        for m in BAND_ORDER:
+            r = res.get(m, {}).get("error_by_band")
+            if r is None:
+                continue
+            if bands is None:
+                bands = [k for k in r if k != "total"]
+                print("\nwind error RMS (m/s) by band (Hz), mean removed")
+                print("| record | method | " + " | ".join(bands) + " | std |")
+                print("|" + "---|" * (len(bands) + 3))
+            print(f"| {case} | {m} | " + " | ".join(f"{r[k]:.3f}" for k in bands)
+                  + f" | {r['total']:.3f} |")
 
 
 if __name__ == "__main__":

@@ -8,8 +8,9 @@ noise on TTDspFA (seed 0; seed 1 on the calibration record).
 
 Asserted: the targets the best method meets there (docs/estimate.md): RMSE <= 0.40 m/s,
 correlation >= 0.965, lag <= 0.3 s, thrust error <= 5 % of the mean thrust, and better
-RMSE and lag than the issue's welib tower-nacelle KF (U14: 0.452 m/s, +0.37 s). Not
-asserted because not met: coherence 0.1-0.5 Hz >= 0.55 (0.476 / 0.425; the signals
+RMSE and lag than the issue's welib tower-nacelle KF (U14: 0.452 m/s, +0.37 s), and a
+lower error than the rotor side alone and the tower side alone in every band below 1 Hz.
+Not asserted because not met: coherence 0.1-0.5 Hz >= 0.55 (0.476 / 0.425; the signals
 carry about 0.47-0.52 in that band, docs/estimate.md "Findings").
 """
 
@@ -205,6 +206,44 @@ def test_thrust_correction_from_the_tower_lowers_the_thrust_error(setup, case):
     assert e1 < e0 - 0.2, (e0, e1)  # measured: s1401 3.94 -> 3.51 %, s1402 4.25 -> 3.67 %
     np.testing.assert_array_equal(r0["RtVAvgxh_fused_est"].values,
                                   r1["RtVAvgxh_fused_est"].values)
+
+
+@pytest.fixture(scope="module")
+def sides(setup):
+    """fused, rotor-ekf (rotor side alone) and augmented (tower side alone, tuned) on the
+    held-out records, all calibrated on s1403 as the CLI does (--calibration-record)."""
+    from towerwind.estimate.pipeline import calibrate, estimate_record
+
+    s = setup
+    cal = calibrate(s["surface"], s["train"], turbine=s["turbine"], model=s["model"],
+                    noise={"TTDspFA": 1e-3}, seed=1, tune=("augmented",))
+    return {c: estimate_record(ds, turbine=s["turbine"], model=s["model"],
+                               methods=("fused", "rotor-ekf", "augmented"),
+                               surface=s["surface"], calibration=cal,
+                               noise={"TTDspFA": 1e-3}, seed=0)
+            for c, ds in s["tests"].items()}
+
+
+@pytest.mark.parametrize("case", TEST_RECORDS)
+def test_fused_beats_either_side_alone_in_every_band_below_1_hz(sides, case):
+    """Issue: the fused estimator is better than the rotor side alone and the tower side
+    alone across the spectrum. Error RMS per band, measured on s1401 (docs/estimate.md):
+    fused 0.199 / 0.185 / 0.141 / 0.123 m/s in 0-0.02 / 0.02-0.1 / 0.1-0.5 / 0.5-1 Hz
+    against rotor-ekf 0.270 / 0.241 / 0.188 / 0.151 and augmented 0.290 / 0.240 / 0.198 /
+    0.268 (ratios 0.74-0.81; s1402 0.68-0.83). Above 1 Hz (the truth's 6P and
+    blade/tower-node content, 0.16 m/s, which none of them tracks) fused is 0.175 against
+    0.159 / 0.188: not claimed."""
+    from towerwind.evaluate import band_error_rms
+
+    out = sides[case]
+    keep = out["time"].values >= 60.0
+    truth = out["RtVAvgxh"].values[keep]
+    err = {m: band_error_rms(out[f"RtVAvgxh_{m}_est"].values[keep], truth, 0.01)
+           for m in ("fused", "rotor-ekf", "augmented")}
+    for band in ("0-0.02", "0.02-0.1", "0.1-0.5", "0.5-1"):
+        fused = err["fused"][band]
+        assert fused < 0.92 * min(err["rotor-ekf"][band], err["augmented"][band]), (band, err)
+    assert err["fused"]["total"] < min(err["rotor-ekf"]["total"], err["augmented"]["total"])
 
 
 def test_thrust_on_the_prbs_record_within_five_percent(openfast_dir):
