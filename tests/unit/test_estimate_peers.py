@@ -119,6 +119,20 @@ def test_missing_channel_is_named(five_mw, tmp_path):
         peers.rosco_wind_estimate(_record())
 
 
+def test_welib_falls_back_to_the_tower_top_accelerometer(five_mw, tmp_path):
+    # records without the nacelle IMU (towerwind's simulator, field data) feed welib the
+    # tower-top fore-aft acceleration, with a warning; the IMU channel wins when present
+    t, surf = five_mw
+    ds = _record().rename({"NcIMUTAxs": "YawBrTAxp"})
+    with pytest.warns(UserWarning, match="YawBrTAxp"):
+        _, meas = peers.welib_inputs(ds, tmp_path, surf, t, accel_noise=0.0)
+    df = pd.read_csv(meas)
+    assert np.allclose(df["NcIMUTAxs_[m/s^2]"], ds["YawBrTAxp"].values)
+    both = _record().assign(YawBrTAxp=("time", np.zeros(2000), {"units": "m/s^2"}))
+    assert peers.welib_accelerometer(both) == "NcIMUTAxs"
+    assert peers.welib_accelerometer(_record().drop_vars("NcIMUTAxs")) == "NcIMUTAxs"
+
+
 def test_dropouts_are_refused(five_mw, tmp_path):
     t, surf = five_mw
     ds = _record()

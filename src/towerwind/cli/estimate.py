@@ -49,8 +49,9 @@ def register(app: typer.Typer) -> None:
             None, "--baseline",
             help="Peer estimator run side by side (repeatable): rosco (ROSCO's compiled "
                  "EKF, WE_Mode 2; needs the rosco package) | welib (welib's tower-nacelle "
-                 "Kalman filter with the accelerometer NcIMUTAxs + --noise-accel; needs "
-                 "welib and the record's OpenFAST deck: --turbine X.fst, or an .fst next to "
+                 "Kalman filter with the accelerometer NcIMUTAxs, else YawBrTAxp, + "
+                 "--noise-accel; needs welib and the record's OpenFAST deck: --turbine "
+                 "X.fst, or an .fst next to "
                  "the record or in its input_deck/)"),
         deck: Path = typer.Option(
             None, "--deck",

@@ -35,7 +35,7 @@ from towerwind.exceptions import InputDataError
 __all__ = ["PEERS", "PeerUnavailable", "WELIB_SIGMA_MEASUREMENT", "WELIB_SIGMA_STATE",
            "WELIB_START_TIME",
            "find_openfast_deck", "rosco_performance_file", "rosco_wind_estimate",
-           "welib_inputs", "welib_wind_estimate"]
+           "welib_accelerometer", "welib_inputs", "welib_wind_estimate"]
 
 #: Peer names as the CLI's ``--baseline`` takes them.
 PEERS = ("rosco", "welib")
@@ -277,6 +277,25 @@ def _operating_table(surface: Any, turbine: Any) -> np.ndarray:
     return np.asarray(rows)
 
 
+def welib_accelerometer(ds: xr.Dataset) -> str:
+    """The accelerometer channel welib's TN-KF is fed: ``NcIMUTAxs``, else ``YawBrTAxp``.
+
+    welib reads the nacelle IMU's fore-aft acceleration (OpenFAST ``NcIMUTAxs``, along
+    the tilted shaft). Records without it (towerwind's simulator, field data with a
+    tower-top accelerometer) give the tower-top fore-aft acceleration ``YawBrTAxp``
+    instead, with a warning. On the shared OpenFAST records the two agree to 0.032 m/s^2
+    RMS (5 MW, correlation 0.978: the IMU sits above the yaw bearing on the rotating
+    nacelle) and 0.0006 m/s^2 (WindPACT), below the 0.08 m/s^2 sensor noise added.
+    Returns ``"NcIMUTAxs"`` when neither is present (the missing-channel error names it).
+    """
+    if "NcIMUTAxs" in ds or "YawBrTAxp" not in ds:
+        return "NcIMUTAxs"
+    warnings.warn(f"{ds.attrs.get('source', 'record')}: no NcIMUTAxs (nacelle IMU) for "
+                  "welib's TN-KF; it is fed the tower-top acceleration YawBrTAxp instead",
+                  UserWarning, stacklevel=3)
+    return "YawBrTAxp"
+
+
 def welib_inputs(ds: xr.Dataset, folder: str | Path, surface: Any, turbine: Any, *,
                  accel_noise: float = 0.08, seed: int = 0,
                  performance_file: str | Path | None = None) -> tuple[Path, Path]:
@@ -288,8 +307,9 @@ def welib_inputs(ds: xr.Dataset, folder: str | Path, surface: Any, turbine: Any,
     * ``<base>_Oper.csv``: a steady operating table (:func:`_operating_table`);
     * ``meas.csv``: the record's channels (OpenFAST names and units) plus what welib
       reads but the records lack: ``NcIMUTVxs`` from the deflection rate (used for its
-      initial state only) and ``NcIMUTAxs`` with ``accel_noise`` (m/s^2 RMS) of seeded
-      sensor noise added; ``BldPitch1`` is written in RADIANS because welib's data path
+      initial state only) and ``NcIMUTAxs`` (or ``YawBrTAxp``,
+      :func:`welib_accelerometer`) with ``accel_noise`` (m/s^2 RMS) of seeded sensor
+      noise added; ``BldPitch1`` is written in RADIANS because welib's data path
       converts it from degrees twice.
     """
     import pandas as pd
@@ -297,7 +317,8 @@ def welib_inputs(ds: xr.Dataset, folder: str | Path, surface: Any, turbine: Any,
     from towerwind.aero import coefficient_surface, write_rosco_cp_ct_cq
     from towerwind.io import channel_si
 
-    _require(ds, ("TTDspFA", "NcIMUTAxs", "RotSpeed", "GenTq", "BldPitch1", "Azimuth"),
+    accel = welib_accelerometer(ds)
+    _require(ds, ("TTDspFA", accel, "RotSpeed", "GenTq", "BldPitch1", "Azimuth"),
              "welib's TN-KF")
     _dt(ds)  # welib discretises at one time step
     folder = Path(folder)
@@ -318,8 +339,7 @@ def welib_inputs(ds: xr.Dataset, folder: str | Path, surface: Any, turbine: Any,
         if ds[ch].dims == ("time",):
             cols[f"{ch}_[{ds[ch].attrs.get('units', '-')}]"] = ds[ch].values
     cols["NcIMUTVxs_[m/s]"] = np.gradient(channel_si(ds, "TTDspFA"), t)
-    cols["NcIMUTAxs_[m/s^2]"] = channel_si(ds, "NcIMUTAxs") + rng.normal(0.0, accel_noise,
-                                                                        t.size)
+    cols["NcIMUTAxs_[m/s^2]"] = channel_si(ds, accel) + rng.normal(0.0, accel_noise, t.size)
     cols["BldPitch1_[deg]"] = channel_si(ds, "BldPitch1")  # radians, see above
     for ch, unit in (("RotTorq", "kN-m"), ("RotThrust", "kN"), ("GenSpeed", "rpm")):
         if f"{ch}_[{unit}]" not in cols:  # read (not used) by welib's loader
