@@ -118,6 +118,13 @@ def test_every_method_has_finite_metrics(quick_demo):
                 assert _finite(est[key][m]), (name, key, m, est[key])
             assert est[key]["wind_rmse_mps"] < 5.0
             assert 0.3 < est[key]["wind_correlation"] <= 1.0, (name, key)
+        # the error-by-band table covers every wind estimate, drawn or not (quick run)
+        bands = test["wind_error_by_band"]
+        for key in ("RtVAvgxh_rls-nn_est", "RtVAvgxh_rotor-ekf_est", "RtVAvgxh_fused-dyn_est",
+                    "Wind1VelX_vs_RtVAvgxh"):
+            b = bands[key]
+            assert sum(v * v for k, v in b.items() if k != "total") == pytest.approx(
+                b["total"] ** 2, rel=1e-6), (name, key, b)
         mc = test["mean_comparison"]["RtVAvgxh_rls-nn_est"]
         # Table 5.3: effective, rotor-plane and hub means all near the case's mean wind
         u = test["case"]["wind_speed"]

@@ -302,14 +302,16 @@ def evaluate_stage(work: Path, *, turbine: Any, estimates: str, field: str | Non
     summary = json.loads((work / "summary.json").read_text())
     if figure_estimates is not None:
         _merge_metrics(summary, est, fld, turbine, t_min)
-    return {k: summary.get(k) for k in ("estimates", "mean_comparison", "correlation_maps",
-                                        "frequencies_hz", "figures", "skipped", "notes")}
+    return {k: summary.get(k) for k in ("estimates", "wind_error_by_band", "mean_comparison",
+                                        "correlation_maps", "frequencies_hz", "figures",
+                                        "skipped", "notes")}
 
 
 def _merge_metrics(summary: dict[str, Any], est: xr.Dataset, fld: xr.Dataset | None,
                    turbine: Any, t_min: float) -> None:
     """Metrics (and Table 5.3 means) of the estimates evaluate_record was not given."""
     from towerwind.evaluate import (
+        band_error_rms,
         estimate_pairs,
         mean_comparison,
         rotor_disk_mean_wind,
@@ -342,6 +344,11 @@ def _merge_metrics(summary: dict[str, Any], est: xr.Dataset, fld: xr.Dataset | N
             "name": p.name, "truth": p.truth, "kind": p.kind, "baseline": p.baseline,
             "n_samples": int(np.sum(np.isfinite(e) & np.isfinite(tr))), **m,
             "figures": "not drawn (quick run)"})
+        if p.kind == "wind":
+            try:
+                summary.setdefault("wind_error_by_band", {})[p.key] = band_error_rms(e, tr, dt)
+            except InputDataError:
+                pass  # a record too short for the lowest band: the table just lacks it
         if p.kind == "wind" and not p.baseline and "Wind1VelX" in est:
             summary.setdefault("mean_comparison", {})[p.name] = to_jsonable(
                 mean_comparison(e, rotor_plane, si("Wind1VelX")))
