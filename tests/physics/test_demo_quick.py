@@ -155,6 +155,7 @@ def test_report_opens_offline_in_chromium(quick_demo, tmp_path):
     assert _html_attr(dom, "data-images-decoded") == "all"
     assert console == [], "console messages:\n" + "\n".join(console)
     assert "Thesis comparison" in dom and "0.3804" in dom
+    assert "Wind error RMS (m/s) by frequency band" in dom
 
 
 def test_rerun_reuses_the_cache(quick_demo):

@@ -375,6 +375,11 @@ def build_report(out: Path, results: dict[str, Any], settings, runner, *, starte
                       caption="Thrust estimates against RtAeroFxh (thesis Table 5.2)")
         sec.add_table(_metric_rows(ev.get("estimates"), "wind"),
                       caption="Wind estimates and baselines")
+        bands = ev.get("wind_error_by_band") or {}
+        if bands:
+            sec.add_table([{"estimate": k, **v} for k, v in bands.items()],
+                          caption="Wind error RMS (m/s) by frequency band (Hz), mean removed; "
+                                  "'total' is the error standard deviation")
         mc = ev.get("mean_comparison") or {}
         if mc:
             sec.add_table([{"estimate": k, **v} for k, v in mc.items()],
