@@ -18,6 +18,7 @@ steady BEM surface, and the peers' filters when their packages import (see
 (``towerwind.evaluate.band_error_rms``: where in the spectrum each method loses).
 
     .venv/bin/python benchmarks/estimate_openfast.py [--cases ...] [--out FILE.json]
+        [--figures docs/figures] [--from-json FILE.json]
 """
 
 from __future__ import annotations
@@ -117,7 +118,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(ROOT / "results" / "estimate_openfast.json"))
     ap.add_argument("--cases", nargs="*", default=list(CASES))
+    ap.add_argument("--figures", default=None,
+                    help="directory for the error-by-band figures (e.g. docs/figures)")
+    ap.add_argument("--from-json", default=None,
+                    help="print the tables (and figures) of a saved --out file; run nothing")
     args = ap.parse_args()
+    if args.from_json:
+        report(json.loads(Path(args.from_json).read_text()), args.figures)
+        return
     warnings.simplefilter("ignore")
     records, trained, surfaces = {}, {}, {}
 
@@ -199,6 +207,18 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(table, indent=1, default=float))
     print(f"wrote {out}")
+    report(table, args.figures)
+
+
+#: estimates drawn in the error-by-band figures (label: key in the table)
+FIGURE_METHODS = {"fused": "fused-dyn/cal", "rotor-ekf (rotor side)": "rotor-ekf/cal",
+                  "augmented (tower side)": "augmented/cal", "welib TN-KF": "welib-tnkf",
+                  "ROSCO EKF": "rosco-ekf", "hub anemometer": "hub_anemometer"}
+
+
+def report(table: dict, figures: str | None = None) -> None:
+    """Print the two markdown tables; with ``figures`` also write one error-by-band bar
+    chart per record there (``estimate_error_bands_<record>.png``)."""
     print("| record | method | " + " | ".join(KEYS) + " |")
     print("|" + "---|" * (len(KEYS) + 2))
     for case, res in table.items():
@@ -222,6 +242,18 @@ def main() -> None:
                 print("|" + "---|" * (len(bands) + 3))
             print(f"| {case} | {m} | " + " | ".join(f"{r[k]:.3f}" for k in bands)
                   + f" | {r['total']:.3f} |")
+    if figures:
+        from towerwind.evaluate import plot_band_errors, save_figure
+
+        d = Path(figures)
+        d.mkdir(parents=True, exist_ok=True)
+        for case, res in table.items():
+            errs = {label: res[k]["error_by_band"] for label, k in FIGURE_METHODS.items()
+                    if "error_by_band" in res.get(k, {})}
+            if errs:
+                fig = plot_band_errors(errs, title=f"{case}: wind error by frequency band "
+                                                   f"(identified on {res['identified_on']})")
+                print(f"wrote {save_figure(fig, d / f'estimate_error_bands_{case}.png')}")
 
 
 if __name__ == "__main__":
