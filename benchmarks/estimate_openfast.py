@@ -161,6 +161,8 @@ def main() -> None:
         model, cal, tuned, modal = trained[train]
         ds = rec(case)
         res = {}
+        keep = ds["time"].values >= 60
+        Ut = channel_si(ds, "RtVAvgxh")
         for tag, c, meths in (("uncal", None, ("rls", "augmented", "rotor-ekf", "fused-ekf")),
                               ("cal", cal, ("rls", "augmented", "rotor-ekf", "fused-ekf",
                                             "fused-dyn"))):
@@ -168,8 +170,6 @@ def main() -> None:
                                   calibration=c, noise=NOISE, seed=0,
                                   rls_kwargs=tuned["rls"], augmented_kwargs=tuned["augmented"])
             sc = score(est, ds, t_min=60.0)
-            keep = ds["time"].values >= 60
-            Ut = channel_si(ds, "RtVAvgxh")
             for m in meths:
                 res[f"{m}/{tag}"] = sc[m]
                 res[f"{m}/{tag}"]["error_by_band"] = _bands(est[f"RtVAvgxh_{m}_est"].values,
@@ -181,9 +181,7 @@ def main() -> None:
                                   calibration=c, noise=NOISE, seed=0,
                                   rls_kwargs=tuned["rls-modal"])
             res[f"rls-modal/{tag}"] = score(est, ds, t_min=60.0)["rls"]
-        keep = ds["time"].values >= 60
         F = channel_si(ds, "RtAeroFxh")
-        Ut = channel_si(ds, "RtVAvgxh")
         for tag, k in (("uncal", 1.0), ("cal", cal["thrust_scale"])):
             U, _ = TableInverse(surf, thrust_scale=k).wind_speed(F, ds)
             res[f"true_thrust/{tag}"] = wind_metrics(U[keep], Ut[keep], 0.01)
