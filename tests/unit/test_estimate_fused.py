@@ -295,9 +295,14 @@ def test_a_stop_restarts_the_filter_as_a_fresh_start(fe):
                      "GenTq": ("time", np.full(T, 43.09), {"units": "kN-m"})},
                     coords={"time": t})
     est = FusedEstimator(m, "nrel-5mw", surface=fe.surface_).fit()
-    full = est.run(ds)["RtVAvgxh_fused_est"].values
+    run = est.run(ds)
+    full = run["RtVAvgxh_fused_est"].values
     tail = est.run(ds.isel(time=slice(1500, None)))["RtVAvgxh_fused_est"].values
     assert np.all(np.isnan(full[1000:1500]))
+    # the thrust (BEM at the estimated wind) is NaN while stopped too, finite elsewhere
+    F = run["RtAeroFxh_fused_est"].values
+    assert np.all(np.isnan(F[1000:1500]))
+    assert np.all(np.isfinite(F[:1000])) and np.all(np.isfinite(F[1500:]))
     np.testing.assert_array_equal(full[1500:], tail)
     # online: a NotOperatingError, then the next operating step restarts the same way
     from towerwind.exceptions import NotOperatingError
@@ -312,3 +317,16 @@ def test_a_stop_restarts_the_filter_as_a_fresh_start(fe):
     a = [est.step(y[k], om[k], 6.0, 43.09e3) for k in range(1500, 1600)]
     b = [fresh.step(y[k], om[k], 6.0, 43.09e3) for k in range(1500, 1600)]
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+
+
+def test_step_refuses_an_impossible_rotor_speed_and_a_wrong_measurement_size(fe):
+    from towerwind.exceptions import InputDataError
+
+    est = FusedEstimator(_model(), "nrel-5mw", surface=fe.surface_).fit()
+    assert 5.0 < est.step(0.27, 12.1, 6.0, 43.09e3) < 30.0
+    with pytest.raises(InputDataError, match="rotor_speed_rpm=1000.* above 3x the rated 12.1"):
+        est.step(0.27, 1000.0, 6.0, 43.09e3)
+    with pytest.raises(InputDataError, match=r"shape \(2,\).*need 1 value"):
+        est.step(np.array([0.27, 0.28]), 12.1, 6.0, 43.09e3)
+    # a 1-element array is the same as the float
+    assert np.isfinite(est.step(np.array([0.27]), 12.1, 6.0, 43.09e3))

@@ -11,10 +11,12 @@ States s = [Omega, x_tower (n), U, b]:
   BEM-vs-reality thrust error at low frequency so it does not bias U).
 
 Measurements: rotor speed and the tower outputs (deflection, acceleration, moment).
-The rotor-speed equation anchors the mean and the low frequencies; the tower
-channel, seen through the tower dynamics, supplies the fast part of the thrust and so
-of U. With an accelerometer alone the rotor side provides the mean that the tower
-cannot.
+The rotor-speed equation (measured generator torque and rotor speed) pins U. The tower
+states carry the identification's process noise, which explains the tower motion
+without the wind, so on the shared OpenFAST records the tower rows get almost no weight
+on U: the wind is the same, to 0.001 m/s, with the record's tower channel, an unrelated
+one or none (``benchmarks/estimate_tower_contribution.py``, docs/estimate.md). What the
+tower channel improves is the thrust output, through ``thrust_correction`` below.
 
 Calibrated variant (the default best method, ``"fused"`` in the pipeline whenever the
 calibration has a correction; ``"fused-ekf"`` is the filter without it): with a
@@ -355,6 +357,9 @@ class FusedEstimator:
         self._ab = ab
         self._iy = nwork - p - 3  # online input slot (see kn.fused_sizes)
         self._scalar = p == 1
+        # above this the rotor speed cannot be this turbine's (units or another machine):
+        # the filter would run far off its surface and return a nonsense wind
+        self._om_max_rpm = 3.0 * float(self.turbine_.controller.rated_rotor_speed_rpm)
         self._y0 = float(m.output_offset[0])
         self._yinv = 1.0 / float(m.output_scale[0])
         corr = _fitted_correction(self.correction, "correction", dt)
@@ -471,6 +476,11 @@ class FusedEstimator:
             self._start_pending = True
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
                                     "needs an operating rotor (> 0 rpm)")
+        if rotor_speed_rpm > self._om_max_rpm:
+            raise InputDataError(
+                f"rotor_speed_rpm={rotor_speed_rpm!r} is above 3x the rated "
+                f"{self._om_max_rpm / 3:g} rpm of turbine {self.turbine_.name!r}: wrong units "
+                "(rpm expected) or another turbine")
         if self._start_pending:
             self._start(rotor_speed_rpm * _RPM, pitch_deg * _DEG, float(generator_torque))
         w = self._work
@@ -478,9 +488,12 @@ class FusedEstimator:
             w[self._iy] = (measurement - self._y0) * self._yinv  # fast path: no array
         else:
             m = self.model_
-            w[self._iy:self._iy + m.n_outputs] = (
-                (np.atleast_1d(np.asarray(measurement, float)) - m.output_offset)
-                / m.output_scale)
+            y = np.atleast_1d(np.asarray(measurement, float))
+            if y.shape != (m.n_outputs,):
+                raise InputDataError(
+                    f"measurement has shape {np.shape(measurement)}, the model's outputs "
+                    f"{m.output_names} need {m.n_outputs} value(s) per step")
+            w[self._iy:self._iy + m.n_outputs] = (y - m.output_offset) / m.output_scale
         return kn.fused_online_step(self._oconst, w, rotor_speed_rpm * _RPM,
                                     pitch_deg * _DEG, float(generator_torque))
 
@@ -556,6 +569,8 @@ class FusedEstimator:
                 # the measured channels in SI; a dropout holds the last value (no increment)
                 F = self.thrust_correction_.predict(F, _hold_dropouts(Y))
         U[notop] = np.nan
+        # the thrust is the BEM thrust at the estimated wind: nothing to say while stopped
+        F[notop] = np.nan
         out = xr.Dataset(coords={"time": ds["time"].values})
         out[f"RtVAvgxh{prefix}_est"] = ("time", U, {"units": "m/s", "long_name": long_name})
         out[f"RtAeroFxh{prefix}_est"] = ("time", F, {"units": "N",
