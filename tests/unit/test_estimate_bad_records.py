@@ -74,6 +74,44 @@ def test_a_constant_tower_channel_is_a_dead_sensor():
         check_record_plausibility(ds, T5, _model())
 
 
+def test_rotor_speed_in_rad_per_s_labelled_rpm_is_refused_by_the_generator_load():
+    # 1.27 "rpm" looks like a slow rotor to the rated-speed check; at rated power it is not
+    with pytest.raises(InputDataError, match="RotSpeed runs at 1.2. rpm .* GenPwr is at 100% "
+                                             "of rated.*rad/s labelled rpm"):
+        check_record_plausibility(_record(rpm=12.1 * np.pi / 30, genpwr_kw=5000.0), T5)
+    # the same slow rotor idling without load is possible (start-up): not refused
+    check_record_plausibility(_record(rpm=12.1 * np.pi / 30, gentq_knm=1.0), T5)
+
+
+@pytest.mark.parametrize("rot_factor, gen_factor, match", [
+    (np.pi / 30, 1.0, "RotSpeed in rad/s labelled rpm"),
+    (1.0, np.pi / 30, "GenSpeed in rad/s labelled rpm"),
+    (1.0, 0.5, "GenSpeed / RotSpeed is 48.5 .* gearbox ratio 97"),
+])
+def test_generator_speed_cross_checks_the_rotor_speed(rot_factor, gen_factor, match):
+    ds = _record(gentq_knm=1.0)  # no load: only the gearbox ratio can tell
+    rpm = ds["RotSpeed"].values.copy()
+    ds["RotSpeed"] = ("time", rpm * rot_factor, {"units": "rpm"})
+    ds["GenSpeed"] = ("time", rpm * 97.0 * gen_factor, {"units": "rpm"})
+    with pytest.raises(InputDataError, match=match):
+        check_record_plausibility(ds, T5)
+    ds["RotSpeed"] = ("time", rpm, {"units": "rpm"})
+    ds["GenSpeed"] = ("time", rpm * 97.0, {"units": "rpm"})
+    check_record_plausibility(ds, T5)
+
+
+def test_a_record_starting_after_t_min_warns_that_the_start_up_is_scored():
+    ds = _truth_record(200.0)
+    ds = ds.assign_coords(time=ds["time"].values + 100.0)
+    with pytest.warns(UserWarning, match="starts at t = 100 s, at or after t_min = 60 s.*"
+                                         "pass t_min = 160"):
+        check_scoring_window(ds, 60.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_scoring_window(ds, 160.0)
+        check_scoring_window(_truth_record(200.0), 60.0)
+
+
 def _truth_record(seconds):
     n = int(seconds / 0.01) + 1
     t = np.arange(n) * 0.01
@@ -111,3 +149,15 @@ def test_identification_names_a_gap_in_the_channels_it_uses():
     with pytest.raises(InputDataError, match=r"gap.nc: TTDspFA has 10 NaN samples .* t = 20 s"):
         tower_signals(ds, t_min=0.0)
     tower_signals(ds, t_min=0.0, t_max=19.0)  # the stretch before the gap is fine
+
+
+def test_a_calibration_on_a_record_with_implausible_units_is_refused():
+    """The estimate only warns; a calibration would carry the mistake into the model file."""
+    from towerwind.estimate.pipeline import calibrate
+
+    ds = _record(pitch_deg=0.14)
+    ds["BldPitch1"] = ("time", np.clip(ds["BldPitch1"].values * 0.01, -0.02, 0.2),
+                       {"units": "deg"})
+    ds["RtVAvgxh"] = ("time", np.full(ds.sizes["time"], 14.0), {"units": "m/s"})
+    with pytest.raises(InputDataError, match="calibration refused: .*pitch in radians"):
+        calibrate(None, ds, turbine=T5, t_min=0.0)

@@ -106,8 +106,16 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
     if turbine is not None:
         from towerwind.turbine import Turbine, load_turbine
 
-        check_record_plausibility(
-            ds, turbine if isinstance(turbine, Turbine) else load_turbine(turbine), model)
+        # a warning is enough for an estimate, not for a calibration: its scales and
+        # correction would carry the unit mistake into every later estimate, silently
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", PlausibilityWarning)
+            check_record_plausibility(
+                ds, turbine if isinstance(turbine, Turbine) else load_turbine(turbine), model)
+        for w in caught:
+            if issubclass(w.category, PlausibilityWarning):
+                raise InputDataError(f"calibration refused: {w.message}")
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if model is None:
         from towerwind.estimate.inverse_aero import calibrate_scales
 
@@ -296,8 +304,11 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
     or reaching 3x the rated rotor speed; generator power or torque averaging above 1.5x
     their rated values; a pitch beyond 95 deg; a tower channel of the model that is
     constant, or whose mean is far outside (or of the opposite sign to) the model's
-    identification record. A warning: a pitch that stays below 1 deg while the turbine
-    runs at rated speed and torque (radians labelled deg?).
+    identification record; a rotor speed that contradicts the generator speed (gearbox
+    ratio) or the generator load (rad/s labelled rpm). A warning
+    (:class:`~towerwind.exceptions.PlausibilityWarning`; :func:`calibrate` makes it an
+    error): a pitch that stays below 1 deg while the turbine runs at rated speed and
+    torque (radians labelled deg?).
 
     Parameters
     ----------
@@ -332,6 +343,7 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
                     f"{float(om.max()) * 30 / np.pi:.3g}) in operation, against the rated "
                     f"{c.rated_rotor_speed_rpm:g} rpm of turbine {turbine.name!r}: a record of "
                     "another turbine, or wrong units (RotSpeed is in rpm)?")
+        _check_rotor_speed_units(ds, turbine, om, operating, src)
     for name, rated, unit, scale in (("GenPwr", c.rated_power, "kW", 1e-3),
                                      ("GenTq", c.rated_generator_torque, "kN m", 1e-3)):
         v = stat(name)
@@ -378,6 +390,55 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
                 raise InputDataError(
                     f"{src}: {ch} averages {m:.4g} (SI), {abs(m / o):.3g}x the model's "
                     f"identification record ({o:.4g}): wrong units (e.g. mm labelled m)?")
+
+
+def _check_rotor_speed_units(ds: xr.Dataset, turbine: Any, om: np.ndarray,
+                             operating: np.ndarray, src: str) -> None:
+    """Refuse a rotor speed that contradicts the generator channels (rad/s labelled rpm).
+
+    A rotor speed read 30/pi too low still looks like a slow rotor, so the rated-speed
+    check cannot see it; the generator speed (gearbox ratio) and the generator load can.
+    """
+    from towerwind.io import channel_si
+
+    c = turbine.controller
+    n_gb = float(turbine.drivetrain.gearbox_ratio)
+    if not operating.any():
+        return
+    om_med = float(np.median(om[operating]))
+    if "GenSpeed" in ds:
+        gs = channel_si(ds, "GenSpeed")
+        rs = channel_si(ds, "RotSpeed")
+        ok = np.isfinite(gs) & np.isfinite(rs) & (rs > 0.05 * c.rated_rotor_speed_rpm * np.pi / 30)
+        if ok.sum() >= 10:
+            ratio = float(np.median(gs[ok] / rs[ok]))
+            if not 0.8 * n_gb < ratio < 1.25 * n_gb:
+                r = ratio / n_gb
+                if 0.8 < r * np.pi / 30 < 1.25:
+                    hint = "RotSpeed in rad/s labelled rpm?"
+                elif 0.8 < r * 30 / np.pi < 1.25:
+                    hint = "GenSpeed in rad/s labelled rpm?"
+                else:
+                    hint = "wrong units of RotSpeed or GenSpeed (both rpm), or another turbine?"
+                raise InputDataError(
+                    f"{src}: GenSpeed / RotSpeed is {ratio:.4g} in operation, against the "
+                    f"gearbox ratio {n_gb:g} of turbine {turbine.name!r}: {hint}")
+    load = []
+    for name, rated in (("GenPwr", c.rated_power), ("GenTq", c.rated_generator_torque)):
+        if name in ds and rated > 0:
+            v = channel_si(ds, name)
+            v = v[np.isfinite(v)]
+            if v.size:
+                load.append((name, float(np.median(v)) / rated))
+    rated_om = c.rated_rotor_speed_rpm * np.pi / 30.0
+    heavy = [(n, f) for n, f in load if f > 0.3]
+    if heavy and om_med < 0.25 * rated_om:
+        name, frac = heavy[0]
+        raise InputDataError(
+            f"{src}: RotSpeed runs at {om_med * 30 / np.pi:.3g} rpm ({om_med / rated_om:.0%} "
+            f"of the rated {c.rated_rotor_speed_rpm:g} rpm) while {name} is at {frac:.0%} of "
+            f"rated: no rotor turns that slowly under that load (RotSpeed in rad/s labelled "
+            "rpm?)")
 
 
 #: Operating inputs whose dropouts (NaN) an estimate bridges by holding the last value.
@@ -443,6 +504,14 @@ def check_scoring_window(ds: xr.Dataset, t_min: float, *, wind_truth: str = "RtV
     if wind_truth not in ds and "RtAeroFxh" not in ds:
         return
     t = np.asarray(ds["time"].values, float)
+    if t_min > 0 and t.size and t[0] >= t_min:
+        # t_min is absolute time: on a record cut from a longer one (or stamped in epoch
+        # seconds) it discards nothing, and the estimators start at the first sample
+        warnings.warn(
+            f"{ds.attrs.get('source', 'record')}: the record starts at t = {t[0]:.6g} s, "
+            f"at or after t_min = {t_min:g} s, so nothing is discarded and the estimators' "
+            f"own start-up is scored; pass t_min = {t[0] + 60:.6g} (--t-min) to skip its "
+            "first 60 s", stacklevel=2)
     k = t >= t_min
     span = float(t[k][-1] - t[k][0]) if k.sum() >= 2 else 0.0
     if span < min_seconds:
