@@ -431,6 +431,10 @@ class ThrustEstimator:
             flag = int(out[2])
             return Estimate(out[0], out[1], 4 if (flag == 0 and not ok) else flag)
         F = self._u0 + self._usc * self._stepfn(self._const, self._work, yb)
+        if rotor_speed_rpm is not None and not rotor_speed_rpm > 0:
+            # the tower still gives the thrust; the flag says the rotor is stopped, as
+            # it does with an inverse
+            return Estimate(F, math.nan, 1)
         return Estimate(F, math.nan, 0 if ok else 4)
 
     # --------------------------------------------------------------- record
