@@ -225,9 +225,13 @@ def sides(setup):
 
 
 @pytest.mark.parametrize("case", TEST_RECORDS)
-def test_fused_beats_either_side_alone_in_every_band_below_1_hz(sides, case):
-    """Issue: the fused estimator is better than the rotor side alone and the tower side
-    alone across the spectrum. Error RMS per band, measured on s1401 (docs/estimate.md):
+def test_fused_beats_the_rotor_ekf_and_the_tower_only_filter_in_every_band_below_1_hz(
+        sides, case):
+    """fused against the ROSCO-style rotor EKF and the tower-only augmented KF, per band.
+    Not a proof that the tower helps the wind: fused's wind is its rotor side's (see
+    test_an_unrelated_tower_signal_spoils_the_thrust_not_the_wind); it is better than
+    rotor-ekf through its calibrated rotor model and correction. Error RMS per band,
+    measured on s1401 (docs/estimate.md):
     fused 0.199 / 0.185 / 0.141 / 0.123 m/s in 0-0.02 / 0.02-0.1 / 0.1-0.5 / 0.5-1 Hz
     against rotor-ekf 0.270 / 0.241 / 0.188 / 0.151 and augmented 0.290 / 0.240 / 0.198 /
     0.268 (ratios 0.74-0.81; s1402 0.68-0.83). Above 1 Hz (the truth's 6P and
@@ -244,6 +248,29 @@ def test_fused_beats_either_side_alone_in_every_band_below_1_hz(sides, case):
         fused = err["fused"][band]
         assert fused < 0.92 * min(err["rotor-ekf"][band], err["augmented"][band]), (band, err)
     assert err["fused"]["total"] < min(err["rotor-ekf"]["total"], err["augmented"]["total"])
+
+
+@pytest.mark.parametrize("case", TEST_RECORDS)
+def test_an_unrelated_tower_signal_spoils_the_thrust_not_the_wind(setup, case):
+    """What the tower channel contributes to fused (benchmarks/estimate_tower_contribution.py).
+    The record's TTDspFA against the same channel shifted by 200 s (right level and
+    spectrum, wrong stretch of wind): the thrust gets worse (measured s1401 3.46 -> 4.35 %,
+    s1402 3.62 -> 4.67 %), the wind does not move (the filter weights the rotor-speed
+    equation; a failed tower sensor cannot spoil it)."""
+    s = setup
+    best = s["best"]
+    ds = s["tests"][case]
+    Y = add_sensor_noise(ds, ["TTDspFA"], seed=0, noise={"TTDspFA": 1e-3})
+    real = best.run(ds, measurements=Y)
+    other = best.run(ds, measurements=np.roll(Y, 20000, axis=0))
+    F_true, keep = _truth(ds, "RtAeroFxh")
+    U_true, _ = _truth(ds, "RtVAvgxh")
+    e = [thrust_mean_abs_error_percent(r["RtAeroFxh_fused_est"].values[keep], F_true)
+         for r in (real, other)]
+    assert e[1] > e[0] + 0.5, e
+    rmse = [float(np.sqrt(np.mean((r["RtVAvgxh_fused_est"].values[keep] - U_true) ** 2)))
+            for r in (real, other)]
+    assert abs(rmse[1] - rmse[0]) < 0.005, rmse
 
 
 def test_thrust_on_the_prbs_record_within_five_percent(openfast_dir):
