@@ -9,7 +9,8 @@ noise on TTDspFA (seed 0; seed 1 on the calibration record).
 Asserted: the targets the best method meets there (docs/estimate.md): RMSE <= 0.40 m/s,
 correlation >= 0.965, lag <= 0.3 s, thrust error <= 5 % of the mean thrust, and better
 RMSE and lag than the issue's welib tower-nacelle KF (U14: 0.452 m/s, +0.37 s), and a
-lower error than the rotor side alone and the tower side alone in every band below 1 Hz.
+lower error than the ROSCO-style rotor EKF and the tower-only augmented KF in every band
+below 1 Hz; what the tower channel does and does not change in fused.
 Not asserted because not met: coherence 0.1-0.5 Hz >= 0.55 (0.476 / 0.425; the signals
 carry about 0.47-0.52 in that band, docs/estimate.md "Findings").
 """
@@ -309,3 +310,32 @@ def test_short_calibration_record_keeps_the_wind_correction(setup):
         fe = FusedEstimator(s["model"], s["turbine"], surface=s["surface"]).calibrate(
             short, dynamic=True, noise={"TTDspFA": 1e-3}, seed=1, t_min=10.0)
     assert fe.correction_ is not None and fe.thrust_correction_ is None
+
+
+@pytest.mark.parametrize("change, ratio", [("none", None), ("offset", 1.42), ("gain", 1.23),
+                                           ("mean removed", -0.20)])
+def test_the_tower_level_is_checked_against_the_rotor(setup, change, ratio):
+    """A TTDspFA offset or gain error is invisible to the thesis chain (it takes its mean
+    thrust from the tower) but not to the rotor: warned. The real record is within 1 %
+    (s1401 0.994; U11 1.003, WindPACT 1.002 / 1.022 with the s2803 model, one-off)."""
+    import warnings
+
+    from towerwind.estimate.pipeline import check_tower_level
+    from towerwind.exceptions import PlausibilityWarning
+
+    s = setup
+    ds = s["tests"]["NREL5MW_U14_TIB_s1401"].copy()
+    y = ds["TTDspFA"].values
+    ds["TTDspFA"] = ds["TTDspFA"].copy(data={"none": y, "offset": y + 0.1, "gain": 1.2 * y,
+                                             "mean removed": y - y.mean()}[change])
+    kw = dict(surface=s["surface"], thrust_scale=s["best"].thrust_scale,
+              torque_scale=s["best"].torque_scale)
+    if ratio is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", PlausibilityWarning)
+            r = check_tower_level(ds, s["turbine"], s["model"], **kw)
+        assert abs(r["ratio"] - 1.0) < 0.03, r
+        return
+    with pytest.warns(PlausibilityWarning, match="mean of TTDspFA .* offset or gain error"):
+        r = check_tower_level(ds, s["turbine"], s["model"], **kw)
+    assert r["ratio"] == pytest.approx(ratio, abs=0.05), r

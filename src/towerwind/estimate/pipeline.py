@@ -441,6 +441,77 @@ def _check_rotor_speed_units(ds: xr.Dataset, turbine: Any, om: np.ndarray,
             "rpm?)")
 
 
+#: Tolerance of :func:`check_tower_level`: the tower channel's mean thrust against the
+#: rotor's. On the shared OpenFAST records the two agree within 3 % (models and scales
+#: from another record), while a sensor offset or a 20 % gain error moves it by 20-40 %.
+TOWER_LEVEL_TOLERANCE = 0.15
+
+
+def check_tower_level(ds: xr.Dataset, turbine: Any, model: Any, *,
+                      surface: AeroSurface | None = None, thrust_scale: float = 1.0,
+                      torque_scale: float = 1.0) -> dict | None:
+    """Compare the mean thrust the tower channel implies with the rotor's; warn if apart.
+
+    The thesis KF + RLS and the augmented KF take the mean thrust from the tower
+    channel's level, so a sensor offset or gain error biases their wind by metres per
+    second with no other sign. The rotor gives an independent mean: the steady torque
+    balance (measured rotor speed, pitch, generator torque) gives the wind, the
+    calibrated BEM its thrust. The tower model's static gain turns the channel's mean
+    into a thrust. Channels without a static level (an accelerometer) are skipped.
+
+    Returns
+    -------
+    dict or None
+        ``{"channel", "tower_thrust_N", "rotor_thrust_N", "ratio"}`` for the first
+        channel with a static level; None when it cannot be checked (no such channel, no
+        operating samples, or a model without its turbine's rotor channels in ``ds``).
+        Warns (:class:`~towerwind.exceptions.PlausibilityWarning`) when the ratio is
+        off 1 by more than :data:`TOWER_LEVEL_TOLERANCE`.
+    """
+    from towerwind.io import channel_si
+
+    tm = TowerModel.load(model)
+    if not all(ch in ds for ch in ("RotSpeed", "BldPitch1", "GenTq")):
+        return None
+    surf = surface or AeroSurface.from_turbine(turbine)
+    fe = FusedEstimator(tm, turbine, surface=surf, thrust_scale=thrust_scale,
+                        torque_scale=torque_scale).fit()
+    t = np.asarray(ds["time"].values, float)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    # about one sample per second is plenty for a mean, and keeps this cheap
+    k = np.arange(0, t.size, max(1, int(round(1.0 / dt))))
+    om = channel_si(ds, "RotSpeed")[k]
+    pit = channel_si(ds, "BldPitch1")[k]
+    qg = channel_si(ds, "GenTq")[k]
+    U = np.array([fe.steady_wind(a, b, q) or np.nan for a, b, q in zip(om, pit, qg, strict=True)])
+    ok = np.isfinite(U)
+    if ok.sum() < 10:
+        return None
+    F_rot = float(np.mean(thrust_scale * surf.thrust(U[ok], om[ok], np.degrees(pit[ok]))))
+    G = np.asarray(tm.static_gain(), float).reshape(tm.n_outputs, -1)[:, 0]
+    for i, ch in enumerate(tm.output_names):
+        sc, o = float(tm.output_scale[i]), float(tm.output_offset[i])
+        if ch not in ds or abs(o) <= 3.0 * sc or abs(G[i]) < 1e-6:
+            continue  # no static level to compare (an accelerometer)
+        y = channel_si(ds, ch)[k][ok]
+        y = y[np.isfinite(y)]
+        if y.size < 10:
+            continue
+        F_tow = float(tm.input_offset + tm.input_scale * (np.mean(y) - o) / (sc * G[i]))
+        ratio = F_tow / F_rot
+        if abs(ratio - 1.0) > TOWER_LEVEL_TOLERANCE:
+            warnings.warn(
+                f"{ds.attrs.get('source', 'record')}: the mean of {ch} ({float(np.mean(y)):.4g}, "
+                f"SI) means a mean thrust of {F_tow / 1e3:.4g} kN through the tower model, "
+                f"the rotor's torque balance {F_rot / 1e3:.4g} kN ({ratio - 1:+.0%}): an "
+                f"offset or gain error of the {ch} sensor, or a model identified for other "
+                "conditions? rls and augmented take their mean thrust, and so their wind, "
+                "from the tower channel", PlausibilityWarning, stacklevel=2)
+        return {"channel": ch, "tower_thrust_N": F_tow, "rotor_thrust_N": F_rot,
+                "ratio": ratio}
+    return None
+
+
 #: Operating inputs whose dropouts (NaN) an estimate bridges by holding the last value.
 HELD_INPUTS: tuple[str, ...] = ("RotSpeed", "BldPitch1", "GenTq")
 
@@ -674,6 +745,8 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                "input_dropout"):
         if ch in ds:
             out[ch] = ds[ch]
+    if tm is not None and any(m in ("rls", "augmented") for m in methods):
+        check_tower_level(ds, t, tm, surface=surf, thrust_scale=kT, torque_scale=kQ)
     for meth in methods:
         t0 = time.perf_counter()
         if meth in ("rls", "augmented"):
