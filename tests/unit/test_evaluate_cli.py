@@ -138,7 +138,7 @@ def test_wind_error_by_band_is_reported_for_every_wind_estimate(case, tmp_path):
 
 def test_record_without_estimates_is_an_error(case, tmp_path):
     _, ds = case
-    with pytest.raises(InputDataError, match="no estimate variable"):
+    with pytest.raises(InputDataError, match="holds no estimate"):
         evaluate_record(ds.drop_vars(["RtVAvgxh_est", "RtAeroFxh_est"]), tmp_path)
     with pytest.raises(InputDataError, match="t_min"):
         evaluate_record(ds, tmp_path, t_min=1e4)

@@ -282,8 +282,13 @@ def test_time_slice():
     assert s.attrs == ds.attrs
     s2 = time_slice(ds, 10.0, 20.0)
     assert s2.sizes["time"] == 101
-    with pytest.raises(InputDataError, match=r"synthetic: time slice \[200.0, None\]"):
+    with pytest.raises(InputDataError,
+                       match=r"synthetic: time slice t >= 200 s keeps no sample .*0\.\.100 s"):
         time_slice(ds, 200.0)
+    with pytest.raises(InputDataError, match=r"t_max is before t_min"):
+        time_slice(ds, 30.0, 20.0)
+    with pytest.raises(InputDataError, match=r"20 s <= t <= 20\.05 s keeps only 1 sample"):
+        time_slice(ds, 20.0, 20.05)
 
 
 def test_check_record_on_edited_dataset():

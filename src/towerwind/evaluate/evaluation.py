@@ -53,6 +53,12 @@ HUB_WIND = "Wind1VelX"
 _WIND_TRUTHS = ("rotor_effective_wind", "RtVAvgxh")
 _THRUST_TRUTHS = ("RtAeroFxh",)
 _TO_SI = {"N": 1.0, "kN": 1e3, "MN": 1e6, "m/s": 1.0}
+#: below this correlation of Wind1VelX with the field's hub u, the field is another
+#: simulation's (the field a record was simulated with gives 0.9998 on the shared cases,
+#: another seed or wind speed about 0)
+_FIELD_MIN_HUB_CORRELATION = 0.5
+#: fewest samples in the scored window (the Welch and lag estimates need a few segments)
+_MIN_WINDOW_SAMPLES = 16
 
 
 @dataclass(frozen=True)
@@ -128,7 +134,8 @@ def estimate_pairs(ds: xr.Dataset) -> tuple[list[EstimatePair], dict[str, str]]:
             options = _WIND_TRUTHS if kind == "wind" else _THRUST_TRUTHS
             truth = next((t for t in options if t in ds.data_vars), None)
         if truth is None:
-            skipped[name] = f"no truth channel ({base} or one of {options}) in the record"
+            skipped[name] = (f"no truth channel in the record (looked for "
+                             f"{', '.join((base, *options))})")
             continue
         pairs.append(EstimatePair(name, truth, kind))
     if HUB_WIND in ds.data_vars:
@@ -175,22 +182,77 @@ def read_estimates(path) -> xr.Dataset:
         ds = read_record(path, nan="keep")  # estimates are NaN where not operating
     if "time" not in ds.coords:
         raise InputDataError(f"{path}: no 'time' coordinate")
-    ds.attrs.setdefault("source", str(path))
+    _name_file_read(ds, path)
     return ds
+
+
+def _name_file_read(ds: xr.Dataset, path: Path) -> None:
+    """Make ``attrs["source"]`` the file read; keep the record it was estimated from.
+
+    ``towerwind estimate`` copies its input record's ``source`` into the estimate file,
+    so without this every message would name that record instead of the file the user
+    passed. The original goes to ``attrs["estimated_from"]`` (when the file holds
+    estimates and does not name it already).
+    """
+    original = ds.attrs.get("source")
+    ds.attrs["source"] = str(path)
+    has_estimates = any(str(n).endswith("_est") for n in ds.data_vars)
+    if original and str(original) != str(path) and has_estimates:
+        ds.attrs.setdefault("estimated_from", str(original))
+
+
+def _record_label(ds: xr.Dataset) -> str:
+    """The record for messages: its file, and the record its estimates were made from."""
+    src = str(ds.attrs.get("source") or "<dataset>")
+    origin = ds.attrs.get("estimated_from")
+    if origin and str(origin) != src:
+        return f"{src} (estimated from {origin})"
+    return src
 
 
 def _record_dt(ds: xr.Dataset) -> float:
     t = np.asarray(ds["time"].values, dtype=float)
     if t.size < 3:
-        raise InputDataError(f"record {ds.attrs.get('source', '')}: only {t.size} time samples")
+        raise InputDataError(f"{_record_label(ds)}: only {t.size} time samples")
     d = np.diff(t)
     dt = float(np.median(d))
     if dt <= 0 or np.max(np.abs(d - dt)) > 1e-6 * max(dt, 1e-12) + 1e-9:
         raise InputDataError(
-            f"record {ds.attrs.get('source', '')}: time is not uniform "
+            f"{_record_label(ds)}: time is not uniform "
             f"(steps {d.min():g}..{d.max():g} s)"
         )
     return dt
+
+
+def _check_window(ds: xr.Dataset, t_all: np.ndarray, sel: np.ndarray, t_min) -> None:
+    """Refuse a scored window (t >= t_min) too short for the metrics."""
+    n = int(sel.sum())
+    if n >= _MIN_WINDOW_SAMPLES:
+        return
+    kept = "no sample" if n == 0 else f"only {n} samples"
+    raise InputDataError(
+        f"{_record_label(ds)}: {kept} at t >= t_min = {float(t_min):g} s (at least "
+        f"{_MIN_WINDOW_SAMPLES} are needed; the record spans {t_all[0]:g}-{t_all[-1]:g} s): "
+        "lower t_min (--t-min)")
+
+
+def _no_pairs_message(ds: xr.Dataset, skipped: dict[str, str]) -> str:
+    """Why nothing in ``ds`` can be scored, and what to pass instead."""
+    label = _record_label(ds)
+    if not skipped:
+        return (f"{label} holds no estimate (no variable ending in '_est'; it has "
+                f"{len(ds.data_vars)} channels): pass the output of `towerwind estimate` "
+                "(its --out file), which holds the estimates next to the record's channels")
+    kinds = {_kind(ds, name) for name in skipped}
+    lacks = [text for kind, text in (
+        ("wind", f"no wind truth ({' or '.join(_WIND_TRUTHS)})"),
+        ("thrust", f"no thrust truth ({' or '.join(_THRUST_TRUTHS)})")) if kind in kinds]
+    why = [f"it has {' and '.join(lacks)}"] if lacks else []
+    why += [f"{n}: {skipped[n]}" for n in skipped if _kind(ds, n) is None]
+    hint = (" (nor had the record they were estimated from, so there is nothing to score "
+            "them against)" if lacks else "")
+    return (f"{label}: none of its {len(skipped)} estimate(s) ({', '.join(skipped)}) can be "
+            f"compared with a truth: {'; '.join(why)}{hint}")
 
 
 @dataclass
@@ -267,22 +329,15 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if "time" not in ds.coords:
-        raise InputDataError(f"record {ds.attrs.get('source', '')}: no 'time' coordinate")
+        raise InputDataError(f"{_record_label(ds)}: no 'time' coordinate")
     dt = _record_dt(ds)
     t_all = np.asarray(ds["time"].values, dtype=float)
     sel = t_all >= float(t_min)
-    if sel.sum() < 16:
-        raise InputDataError(
-            f"record {ds.attrs.get('source', '')}: {int(sel.sum())} samples at t >= t_min = "
-            f"{t_min} s (record {t_all[0]:g}-{t_all[-1]:g} s)"
-        )
+    _check_window(ds, t_all, sel, t_min)
     t = t_all[sel]
     pairs, skipped = estimate_pairs(ds)
     if not [p for p in pairs if not p.baseline]:
-        raise InputDataError(
-            f"record {ds.attrs.get('source', '')}: no estimate variable (*_est) with a truth "
-            f"channel; variables: {sorted(map(str, ds.data_vars))}; skipped: {skipped}"
-        )
+        raise InputDataError(_no_pairs_message(ds, skipped))
 
     ctx = _Context()
     wind_field = as_wind_field(field) if field is not None else None
@@ -306,7 +361,8 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
     figures: dict[str, str] = {}
     report = Report(report_title or f"towerwind evaluation: {ds.attrs.get('source', 'record')}")
     report.add_settings({
-        "record": str(ds.attrs.get("source", "")), "t_min_s": float(t_min), "dt_s": dt,
+        "record": str(ds.attrs.get("source", "")),
+        "estimated_from": ds.attrs.get("estimated_from"), "t_min_s": float(t_min), "dt_s": dt,
         "field": str(wind_field.attrs.get("source", "dataset")) if wind_field else None,
         "hub_height_m": ctx.hub_height, "rotor_radius_m": ctx.rotor_radius,
         "rotor_speed_rpm": rotor_speed_rpm, "frequencies_hz": ctx.frequencies,
@@ -315,7 +371,7 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
     for p in pairs:
         e, tr = values[p.name], values[p.truth]
         n_valid = int(np.sum(np.isfinite(e) & np.isfinite(tr)))
-        m = wind_metrics(e, tr, dt) if p.kind == "wind" else thrust_metrics(e, tr)
+        m = _pair_metrics(ds, p, e, tr, dt)
         estimates[p.key] = {"name": p.name, "truth": p.truth, "kind": p.kind,
                             "baseline": p.baseline, "n_samples": n_valid, **m}
 
@@ -411,10 +467,40 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
     return report.to_dict()
 
 
+def _pair_metrics(ds: xr.Dataset, p: EstimatePair, e: np.ndarray, tr: np.ndarray,
+                  dt: float) -> dict[str, Any]:
+    """Metrics of one pair; a failure names the file and the pair (the metric cannot)."""
+    try:
+        return wind_metrics(e, tr, dt) if p.kind == "wind" else thrust_metrics(e, tr)
+    except InputDataError as exc:
+        raise InputDataError(f"{_record_label(ds)}: {p.name} against {p.truth}: {exc}") from None
+
+
 def _save(fig, out_dir: Path, name: str, section, caption: str) -> str:
     path = save_figure(fig, out_dir / name)
     section.add_figure(path, caption=caption)
     return name
+
+
+def _check_field_matches(ds, values, t, t_min, wind_field, ctx):
+    """Refuse a field of another simulation: its u at the hub must follow Wind1VelX.
+
+    The grid may cover the rotor and still belong to another seed or wind speed; the
+    maps and the rotor-plane mean would then be computed without complaint and be
+    meaningless. Returns the Wind1VelX correlation map (or None when not checkable).
+    """
+    if HUB_WIND not in values or ctx.hub_height is None:
+        return None
+    cmap = correlation_map(values[HUB_WIND], t, wind_field, t_min=t_min)
+    rho = correlation_map_summary(cmap, hub_height=ctx.hub_height)["at_hub"]
+    if rho >= _FIELD_MIN_HUB_CORRELATION:
+        return cmap
+    raise InputDataError(
+        f"wind field {wind_field.attrs.get('source', '<dataset>')} does not match "
+        f"{_record_label(ds)}: its u at the hub correlates with the record's {HUB_WIND} at "
+        f"rho = {rho:.2f} (the field a record was simulated with gives about 1; at least "
+        f"{_FIELD_MIN_HUB_CORRELATION} is required). Is it the field of this record's "
+        "simulation (same seed and wind speed)?")
 
 
 def _field_part(ds, sel, t, t_min, wind_field, pairs, values, ctx, report, figures, summary,
@@ -436,8 +522,11 @@ def _field_part(ds, sel, t, t_min, wind_field, pairs, values, ctx, report, figur
         ([HUB_WIND] if HUB_WIND in values else [])
         + [q.name for q in pairs if q.kind == "wind" and not q.baseline]
         + [q.truth for q in pairs if q.kind == "wind"]))
+    cmaps = {HUB_WIND: _check_field_matches(ds, values, t, t_min, wind_field, ctx)}
     for name in names:
-        cmap = correlation_map(values[name], t, wind_field, t_min=t_min)
+        cmap = cmaps.get(name)
+        if cmap is None:
+            cmap = correlation_map(values[name], t, wind_field, t_min=t_min)
         fig = plot_correlation_map(cmap, hub_height=ctx.hub_height,
                                    rotor_radius=ctx.rotor_radius,
                                    title=f"Correlation of {name} with u")

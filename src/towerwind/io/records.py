@@ -66,6 +66,14 @@ _TIME_UNITS: dict[str, tuple[float, str]] = {
 # CF convention: "<unit> since <reference date>"
 _CF_SINCE = re.compile(r"^\s*(?P<unit>[A-Za-z]+)\s+since\s+(?P<ref>\S.*?)\s*$")
 _ISO_DATE = re.compile(r"^\s*\d{4}-\d{1,2}-\d{1,2}([ T]|$)")
+# Number spellings that decide a table's decimal separator: "0,01" / "-1,5e-3" (decimal
+# comma), "0.01" / ".5" (decimal point), "1.234,5" (points grouping thousands, comma decimal)
+_COMMA_NUMBER = re.compile(r"^\s*[+-]?\d*,(?P<frac>\d+)(?P<exp>[eE][+-]?\d+)?\s*$")
+_POINT_NUMBER = re.compile(r"^\s*[+-]?(\d+\.\d*|\.\d+)([eE][+-]?\d+)?\s*$")
+_GROUPED_NUMBER = re.compile(r"^\s*[+-]?\d{1,3}(\.\d{3})+,\d*\s*$")
+# data lines sampled to decide the decimal separator (the first rows suffice for a
+# machine-written table; reading a whole 100-MB file twice does not)
+_DECIMAL_SAMPLE_LINES = 200
 _JUNK_NAME = re.compile(r"^\s*(Unnamed: \d+.*)?\s*$")
 
 
@@ -122,8 +130,10 @@ def _check_time(t: np.ndarray, source: str, rtol: float, res: float = 0.0) -> fl
     d = np.diff(tr)
     if (d == 0).any():
         k = int(np.argmax(d == 0))
-        raise InputDataError(f"{source}: channel {name!r} has {int((d == 0).sum())} duplicate "
-                             f"times (first t = {_ft(t[k])} s at samples {k} and {k + 1})")
+        n_dup = int((d == 0).sum())
+        raise InputDataError(f"{source}: channel {name!r} has {n_dup} duplicate "
+                             f"time{'s' if n_dup > 1 else ''} (first t = {_ft(t[k])} s at "
+                             f"samples {k} and {k + 1}; a row written twice?)")
     if (d < 0).any():
         k = int(np.argmax(d < 0))
         raise InputDataError(f"{source}: channel {name!r} is not increasing "
@@ -348,7 +358,8 @@ def _any_time(raw: Any, unit: str | None, source: str,
             raw = raw.astype(float)
         except (ValueError, TypeError):
             raise InputDataError(f"{source}: {what} is not numeric and not ISO 8601 "
-                                 f"datetimes (first value {first!r})") from None
+                                 f"datetimes (first value {first!r}){_comma_hint(first)}"
+                                 ) from None
     return _numeric_time(raw, unit, source, what)
 
 
@@ -523,8 +534,10 @@ def _columns_from_table(names: list[str], arrays: list[Any], unit_row: list[str]
                     raise InputDataError(f"{source}: column {name!r} is not numeric "
                                          f"(dtype {dtype})")
                 continue  # not asked for: nothing to warn about
+            first = next((x for x in np.asarray(arrays[i]).ravel()
+                          if isinstance(x, str) and x.strip()), None)
             warnings.warn(f"{source}: column {name!r} is not numeric (dtype {dtype}); "
-                          "dropped", RecordWarning, stacklevel=4)
+                          f"dropped{_comma_hint(first)}", RecordWarning, stacklevel=4)
             continue
         if unit_row is not None:
             unit = unit_row[i].strip().strip("()[]").strip()
@@ -544,9 +557,72 @@ def _is_number(s: str) -> bool:
 
 
 def _is_units_row(row: list[str]) -> bool:
-    """A second line is a units row if it holds no number and no date (data rows do)."""
+    """A second line is a units row if it holds no number and no date (data rows do).
+
+    Decimal-comma numbers count as numbers: otherwise the first data row of a European
+    table ("0,01;0,39") would be taken for units and silently dropped.
+    """
     fields = [c for c in row if c.strip() != ""]
-    return bool(fields) and not any(_is_number(c) or _ISO_DATE.match(c) for c in fields)
+    return bool(fields) and not any(_is_number(c) or _COMMA_NUMBER.match(c)
+                                    or _ISO_DATE.match(c) for c in fields)
+
+
+def _comma_hint(value: Any) -> str:
+    """Advice for a text value that is a decimal-comma number ("" for anything else)."""
+    if not (isinstance(value, str) and _COMMA_NUMBER.match(value)):
+        return ""
+    return (f"; {value!r} looks like a number with a decimal comma, which is read only "
+            "from a ';'-, tab- or space-separated CSV whose numbers all use it: write the "
+            "file with decimal points (e.g. pandas.read_csv(path, sep=';', "
+            "decimal=',').to_csv(new_path, index=False))")
+
+
+def _sample_fields(path: Path, delim: str | None, skip: int) -> list[str]:
+    """Non-empty fields of the first data lines (after `skip` header lines)."""
+    fields: list[str] = []
+    with path.open(newline="") as f:
+        for k, line in enumerate(f):
+            if k < skip:
+                continue
+            if k >= skip + _DECIMAL_SAMPLE_LINES:
+                break
+            row = line.split() if delim is None else next(csv.reader([line], delimiter=delim),
+                                                            [])
+            fields.extend(c.strip() for c in row if c.strip())
+    return fields
+
+
+def _decimal_separator(path: Path, delim: str | None, skip: int, source: str) -> str:
+    """``","`` when the table's numbers unambiguously use decimal commas, else ``"."``.
+
+    Decimal commas are read when the separator is not a comma and no sampled number
+    has a decimal point or could be a thousands grouping ("1,500"); every other mix
+    is refused, since guessing would scale values by 1000 without a word.
+    """
+    fields = _sample_fields(path, delim, skip)
+    commas = [c for c in fields if _COMMA_NUMBER.match(c)]
+    if not commas:
+        return "."
+    found = f"{source}: numbers with a decimal comma (e.g. {commas[0]!r})"
+    convert = ("; write the file with decimal points and a ',' or ';' separator (e.g. "
+               "pandas.read_csv(path, sep=';', decimal=',').to_csv(new_path, index=False) "
+               "after fixing the numbers)")
+    if delim == ",":
+        raise InputDataError(f"{found} in a comma-separated file: the comma cannot be both "
+                             f"the separator and the decimal mark{convert}")
+    grouped = next((c for c in fields if _GROUPED_NUMBER.match(c)), None)
+    if grouped is not None:
+        raise InputDataError(f"{found} and points grouping thousands (e.g. {grouped!r}) "
+                             f"are not read{convert}")
+    points = next((c for c in fields if _POINT_NUMBER.match(c)), None)
+    if points is not None:
+        raise InputDataError(f"{found} and with a decimal point (e.g. {points!r}): the "
+                             f"decimal separator is ambiguous{convert}")
+    if all(len(m["frac"]) == 3 and not m["exp"] for m in map(_COMMA_NUMBER.match, commas)):
+        raise InputDataError(f"{found}, but every such number has exactly 3 digits after "
+                             "the comma, so it may as well be a thousands separator "
+                             f"(1,500 = 1500): the decimal separator is ambiguous{convert}")
+    return ","
 
 
 def _read_csv(path: Path, channels, source: str, nan: str = "raise") -> xr.Dataset:
@@ -568,11 +644,12 @@ def _read_csv(path: Path, channels, source: str, nan: str = "raise") -> xr.Datas
             raise InputDataError(f"{source}: units row has {len(row2)} fields, header "
                                  f"{len(header)}")
         unit_row = row2
+    decimal = _decimal_separator(path, delim, 1 if unit_row is None else 2, source)
     try:
         # index_col=False: a trailing separator on the data lines must not turn Time
         # into the index
         df = pd.read_csv(path, sep=delim if delim else r"\s+", header=0, index_col=False,
-                         skiprows=[1] if unit_row is not None else None)
+                         skiprows=[1] if unit_row is not None else None, decimal=decimal)
     except (ValueError, pd.errors.ParserError) as exc:
         raise InputDataError(f"{source}: cannot parse as CSV: {exc}") from None
     arrays: list[Any] = []
@@ -763,7 +840,9 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
         ``.outb``/``.out`` (OpenFAST, via openfast-io), ``.nc`` (h5netcdf), ``.parquet``
         or ``.csv`` (header row of channel names plus an optional units row, or
         ``Name_[unit]`` headers as openfast-io's DataFrame writes them; a ``Time``
-        column is required).
+        column is required; separated by ``,``, ``;``, tabs or spaces; decimal commas
+        are read in a file not separated by commas when no number is ambiguous, see
+        Notes).
     channels : str or iterable of str, optional
         Channels to keep (default: all). ``Time`` is always read.
     nan : {"raise", "keep"}, optional
@@ -792,6 +871,12 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
     than the time are dropped with a :class:`RecordWarning` (unless requested in
     `channels`: then they are an error).
 
+    A CSV's decimal separator is decided on its first 200 data lines: decimal commas
+    (``0,01``) are read when the separator is not a comma, no number has a decimal
+    point or a thousands grouping (``401.086,5``), and not every comma has exactly 3
+    digits after it (``1,500`` may mean 1500). Other mixes are refused, naming an
+    example value.
+
     Raises
     ------
     FileNotFoundError
@@ -799,7 +884,8 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
     InputDataError
         Unknown extension, unreadable file, missing requested channel, NaN/inf in a
         channel (``nan="raise"``), non-uniform, duplicate or decreasing time, a time
-        unit that is not a time, a requested channel that is not numeric.
+        unit that is not a time, a requested channel that is not numeric, an ambiguous
+        decimal separator.
     ConfigurationError
         `nan` is not ``"raise"`` or ``"keep"``.
 
@@ -1020,9 +1106,19 @@ def time_slice(ds: xr.Dataset, t_min: float = 60.0, t_max: float | None = None) 
     """
     out = ds.sel(time=slice(t_min, t_max))
     if out.sizes.get("time", 0) < 2:
-        src = str(ds.attrs.get("source", "<dataset>"))
-        t = ds["time"].values
-        raise InputDataError(
-            f"{src}: time slice [{t_min}, {t_max}] s keeps {out.sizes.get('time', 0)} samples "
-            f"(record spans {t[0]:.6g}..{t[-1]:.6g} s)")
+        raise InputDataError(_slice_message(ds, t_min, t_max, out.sizes.get("time", 0)))
     return out
+
+
+def _slice_message(ds: xr.Dataset, t_min: float, t_max: float | None, kept: int) -> str:
+    """Why a time slice is (nearly) empty, in the record's own time span."""
+    src = str(ds.attrs.get("source", "<dataset>"))
+    t = ds["time"].values
+    span = f"the record spans {_ft(t[0])}..{_ft(t[-1])} s"
+    if t_max is not None and t_max < t_min:
+        return (f"{src}: time slice t_min = {_ft(t_min)} s to t_max = {_ft(t_max)} s is "
+                f"empty: t_max is before t_min ({span})")
+    window = (f"t >= {_ft(t_min)} s" if t_max is None
+              else f"{_ft(t_min)} s <= t <= {_ft(t_max)} s")
+    what = "no sample" if kept == 0 else f"only {kept} sample"
+    return f"{src}: time slice {window} keeps {what} (at least 2 are needed; {span})"
