@@ -83,16 +83,17 @@ def register(app: typer.Typer) -> None:
                                    t_min=t_min, t_max=t_max, turbine=turbine,
                                    wind_channel=wind_channel)
 
-            def scored(record):
+            def scored(record, role="identification"):
                 u, y, dt, info = tower_signals(record, input=input_arg, output=output,
                                                t_min=t_min, t_max=t_max, turbine=turbine,
-                                               wind_channel=wind_channel)
+                                               wind_channel=wind_channel, role=role)
                 u = resample_to(u, dt, model.dt)
                 y = resample_to(y, dt, model.dt)
                 return u, y, info, float(np.mean(model.vaf(u, y)))
 
             u_tr, y_tr, info_tr, vaf_train = scored(ds)
-            val = [(p, *scored(read_record(p, nan="keep"))) for p in (validate or [])]
+            val = [(p, *scored(read_record(p, nan="keep"), "validation"))
+                   for p in (validate or [])]
             operating = None
             if operating_input.lower() != "none" and operating_input in ds.data_vars:
                 operating = operating_modes(ds, model, wind_channel=operating_input,
@@ -209,5 +210,6 @@ def _refuse_unusable(model, vaf, ds, *, t_min, t_max, decimate) -> None:
     raise ModelError(
         f"identified model is not usable: {' and '.join(problems)}. It used {used:.0f} s of "
         f"record (t >= {t_min:g} s) at a Nyquist frequency of {nyq:.3g} Hz: identify on at "
-        "least about 200 s of operation, with a Nyquist frequency well above the tower's "
-        "first mode (lower --decimate), or check the input and output channels")
+        "least 200-300 s of operation (120 s is the minimum accepted), with a Nyquist "
+        "frequency well above the tower's first mode (lower --decimate), or check the input "
+        "and output channels")

@@ -210,6 +210,28 @@ def _slowest_oscillation(a, b, c, dt) -> float | None:
     return min(d["frequency_hz"] for d in md) if md else None
 
 
+def _warn_short_horizon(f_slow: float | None, p: int, dt: float, limit: int | None) -> None:
+    """Warn (once) when the horizon covers less than half the slowest mode's period.
+
+    `f_slow` is the final model's slowest lightly damped mode that matters (at least 10 %
+    of the resonant response, :func:`_slowest_oscillation`), i.e. one of the modes the
+    model reports; `limit` is the largest horizon the automatic choice could take.
+    """
+    if f_slow is None or p * dt >= MIN_HORIZON_PERIOD_FRACTION / f_slow:
+        return
+    need = math.ceil(MIN_HORIZON_PERIOD_FRACTION / (f_slow * dt))
+    why = ""
+    if limit is not None and limit < need:
+        cap = ("the largest automatic horizon" if limit >= MAX_AUTO_HORIZON
+               else "the most the record length supports")
+        why = f", {cap}"
+    warnings.warn(
+        f"horizon {p} ({p * dt:.3g} s{why}) covers only {100 * p * dt * f_slow:.0f} % of the "
+        f"period {1 / f_slow:.3g} s of the model's slowest lightly damped mode "
+        f"({f_slow:.3g} Hz); its damping may be biased: use horizon >= {need} or decimate",
+        IdentificationWarning, stacklevel=4)
+
+
 def _noise_free(sv: np.ndarray, sv_floor: float) -> str:
     """Why the projection's singular values look like noise-free outputs ("" if not)."""
     if sv.size < 2 or not sv[0] > 0:
@@ -296,20 +318,15 @@ def _identify(method: str, u, y, dt, *, order, horizon, future_horizon, weightin
         n0 = min(n0, h0 * l_out - 1)
         r0 = first.realize(n0)
         f_slow = _slowest_oscillation(r0["A"], r0["B"], r0["C"], dt_id)
-        if f_slow is None:
-            p = h0
-        else:
-            want = math.ceil(HORIZON_PERIOD_FRACTION / (f_slow * dt_id))
-            p = int(min(max(want, h0), hmax))
-            if p < MIN_HORIZON_PERIOD_FRACTION * want:
-                warnings.warn(
-                    f"the slowest mode ({f_slow:.3g} Hz, period {1 / f_slow:.3g} s) asks for "
-                    f"a horizon of {want} samples; capped at {p} (record length or the "
-                    f"limit {MAX_AUTO_HORIZON}); decimate the data to reach it",
-                    IdentificationWarning, stacklevel=3)
+        # No warning here: the first pass's short horizon biases its modes (at 100 Hz it
+        # put a 0.32-Hz tower mode at 0.12-0.25 Hz), so whether the horizon is long enough
+        # is judged once, on the final model's modes (_warn_short_horizon).
+        p = h0 if f_slow is None else int(min(max(
+            math.ceil(HORIZON_PERIOD_FRACTION / (f_slow * dt_id)), h0), hmax))
         horizon_info = {"rule": f"{HORIZON_PERIOD_FRACTION} x period of the slowest mode "
                                 f"of a first pass with horizon {h0}",
-                        "first_pass_horizon": h0, "first_pass_slowest_hz": f_slow}
+                        "first_pass_horizon": h0, "first_pass_slowest_hz": f_slow,
+                        "limit": hmax}
     else:
         if int(horizon) != horizon or horizon < 1:
             raise InputDataError(f"horizon must be a positive integer, got {horizon}")
@@ -433,13 +450,8 @@ def _identify(method: str, u, y, dt, *, order, horizon, future_horizon, weightin
                 k_gain = np.zeros_like(k_gain)
                 re = innovation_covariance(a, b, c, d, k_gain, us_all, ys_all)
     f_slow = _slowest_oscillation(a, b, c, dt_id)
-    if f_slow is not None and p * dt_id < MIN_HORIZON_PERIOD_FRACTION / f_slow:
-        warnings.warn(
-            f"horizon {p} ({p * dt_id:.3g} s) covers only {100 * p * dt_id * f_slow:.0f} % "
-            f"of the slowest mode's period {1 / f_slow:.3g} s; its damping may be biased: use "
-            f"horizon >= {math.ceil(MIN_HORIZON_PERIOD_FRACTION / (f_slow * dt_id))} or "
-            f"decimate",
-            IdentificationWarning, stacklevel=3)
+    horizon_info["slowest_mode_hz"] = f_slow
+    _warn_short_horizon(f_slow, p, dt_id, horizon_info.get("limit"))
     if method == "pbsid":
         rho = float(np.max(np.abs(np.linalg.eigvals(a - k_gain @ c)))) if n_order else 0.0
         horizon_info["predictor_spectral_radius"] = rho

@@ -17,7 +17,12 @@ import xarray as xr
 
 from towerwind.exceptions import InputDataError
 from towerwind.io import channel_si, read_record, require_channels, si_conversion, time_slice
-from towerwind.sysid.identify import IdentificationWarning, identify_n4sid, identify_pbsid
+from towerwind.sysid.identify import (
+    IdentificationWarning,
+    _slowest_oscillation,
+    identify_n4sid,
+    identify_pbsid,
+)
 from towerwind.sysid.model import StateSpaceModel
 from towerwind.sysid.preprocess import check_decimation
 
@@ -28,6 +33,19 @@ __all__ = ["OUTPUT_CHANNELS", "TILT_INPUT", "bem_thrust_input", "identify_tower"
 OUTPUT_CHANNELS = ("TTDspFA", "YawBrTAxp", "TwrBsMyt")
 #: input name of the rotor tilt moment synthesised from the blade-root moments
 TILT_INPUT = "rotor_tilt"
+#: Shortest usable stretch (s, after the start-up cut and --t-max) identify_tower accepts.
+#: Measured on four OpenFAST records cut to 15-600 s (docs/sysid.md, "Record length"): below
+#: 120 s most 5 MW fits put the first fore-aft mode 25-45 % off (0.17-0.46 Hz) or made a
+#: 25-Hz artefact the dominant mode (the 90-s record with the 60-s cut: 0.237 Hz).
+MIN_IDENTIFICATION_SECONDS = 120.0
+#: Below this (s) the fit is kept but warned about: at 120-150 s one or two of three 5 MW
+#: U11 windows were still off; from 180 s all 12 windows were within 5 %. The shortest
+#: legitimate users are 140 s (a unit test's synthetic record) and 200 s (demo --quick).
+RELIABLE_IDENTIFICATION_SECONDS = 180.0
+#: ... and at least this many periods of the identified model's slowest lightly damped
+#: mode: a fit on too little data can put that mode far below the tower's (0.24 Hz on 30 s
+#: of a 0.33-Hz tower), which the duration alone cannot see.
+MIN_IDENTIFICATION_PERIODS = 50.0
 
 
 def rotor_tilt_moment(ds: xr.Dataset) -> np.ndarray:
@@ -114,11 +132,38 @@ def bem_thrust_input(ds: xr.Dataset, turbine: Any, wind_channel: str = "RtVAvgxh
     return thrust
 
 
+def _require_finite(ds: xr.Dataset, name: Any, values: np.ndarray, t: np.ndarray,
+                    role: str, scored: Sequence[str]) -> None:
+    """Refuse NaN/inf in a scored channel, saying which record and what to do.
+
+    A subspace fit and a simulated VAF both run over one contiguous stretch: a gap can
+    neither be skipped nor interpolated without inventing tower dynamics.
+    """
+    bad = ~np.isfinite(np.asarray(values, float))
+    if bad.ndim > 1:
+        bad = bad.any(axis=1)
+    if not bad.any():
+        return
+    k = int(np.argmax(bad))
+    src = ds.attrs.get("source", "<dataset>")
+    where = (f"{name} has {int(bad.sum())} NaN samples in {t[0]:.6g}-{t[-1]:.6g} s "
+             f"(first at t = {t[k]:.6g} s)")
+    if role == "validation":
+        raise InputDataError(
+            f"validation record {src}: {where}. The validation VAF simulates the model over "
+            f"the whole window, so a validation record must be gap-free in the scored "
+            f"channels ({', '.join(map(str, scored))}) within --t-min/--t-max (the same "
+            "window as the training record); cut a gap-free stretch into its own file or "
+            "leave this record out of --validate")
+    raise InputDataError(f"{src}: {where}: identification needs a gap-free stretch; pick "
+                         "one with --t-min/--t-max")
+
+
 def tower_signals(ds: xr.Dataset, *, input: str | Sequence[str] = "RtAeroFxh",
                   output: str = "TTDspFA",
                   t_min: float = 60.0, t_max: float | None = None, turbine: Any = None,
-                  wind_channel: str = "RtVAvgxh") -> tuple[np.ndarray, np.ndarray, float,
-                                                           dict]:
+                  wind_channel: str = "RtVAvgxh", role: str = "identification",
+                  ) -> tuple[np.ndarray, np.ndarray, float, dict]:
     """Thrust input and tower output of a record in SI, start-up discarded.
 
     Parameters
@@ -138,6 +183,10 @@ def tower_signals(ds: xr.Dataset, *, input: str | Sequence[str] = "RtAeroFxh",
     turbine : optional
         Needed for ``input="bem"``.
     wind_channel : str, optional
+    role : {"identification", "validation"}, optional
+        What the signals are for; only changes the advice of the NaN error (a validation
+        record is scored by simulating the model over the whole window, so it must be
+        gap-free in the scored channels too).
 
     Returns
     -------
@@ -181,15 +230,7 @@ def tower_signals(ds: xr.Dataset, *, input: str | Sequence[str] = "RtAeroFxh",
     y_units = si_conversion(ds[output].attrs.get("units", "-"), channel=output)[0]
     t = ds["time"].values
     for nm, v in ((in_name, u), (output, y)):
-        bad = ~np.isfinite(np.asarray(v, float))
-        if bad.ndim > 1:
-            bad = bad.any(axis=1)
-        if bad.any():
-            k = int(np.argmax(bad))
-            raise InputDataError(
-                f"{ds.attrs.get('source', '<dataset>')}: {nm} has {int(bad.sum())} NaN samples "
-                f"in {t[0]:.6g}-{t[-1]:.6g} s (first at t = {t[k]:.6g} s): identification "
-                "needs a gap-free stretch; pick one with --t-min/--t-max")
+        _require_finite(ds, nm, v, t, role, scored=[*in_names, output])
     info = {"source": str(ds.attrs.get("source", "<dataset>")), "input": in_name,
             "output": output, "input_units": u_units, "output_units": y_units,
             "t_range": [float(t[0]), float(t[-1])], "samples": int(t.size)}
@@ -231,6 +272,14 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
     StateSpaceModel
         With provenance in ``meta``: ``source``, ``channels``, ``t_range``, ``decimate``,
         ``turbine``, ``sample_rate_hz``.
+
+    Raises
+    ------
+    InputDataError
+        Missing channels, NaN in the window, or too little data: fewer than
+        ``MIN_IDENTIFICATION_SECONDS`` (120 s) in the window, or fewer than
+        ``MIN_IDENTIFICATION_PERIODS`` (50) periods of the identified model's slowest
+        lightly damped mode (docs/sysid.md, "Record length").
     """
     ds = read_record(data) if isinstance(data, str | Path) else data
     decimate = check_decimation(decimate)  # before the provenance divides by it
@@ -259,6 +308,17 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
                            "record_dt": dt, "sample_rate_hz": 1.0 / (dt * decimate)}}
     if tfp is not None:
         meta["provenance"]["turbine_fingerprint"] = tfp
+    usable = _usable_stretch(info, dt, decimate)
+    _require_duration(usable, MIN_IDENTIFICATION_SECONDS,
+                      f"the minimum is {MIN_IDENTIFICATION_SECONDS:g} s (shorter fits of "
+                      "the OpenFAST records put the first tower mode up to 45 % off, "
+                      "docs/sysid.md \"Record length\")")
+    if usable["seconds"] < RELIABLE_IDENTIFICATION_SECONDS:
+        warnings.warn(f"{info['source']}: only {usable['seconds']:.0f} s to identify on; below "
+                      f"{RELIABLE_IDENTIFICATION_SECONDS:g} s the first tower mode of the "
+                      "OpenFAST records came out up to 45 % off in some windows (docs/sysid.md "
+                      "\"Record length\"): check it against the expected frequency",
+                      IdentificationWarning, stacklevel=2)
     if feedthrough is None:
         feedthrough = info["output_units"] != "m"
     in_names = [info["input"]] if isinstance(info["input"], str) else info["input"]
@@ -271,10 +331,48 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
               output_names=[output], input_units=in_units,
               output_units=[info["output_units"]], meta=meta)
     if method == "n4sid":
-        return identify_n4sid(u, y, dt, weighting=weighting or "n4sid", **kw)
-    if method == "pbsid":
-        return identify_pbsid(u, y, dt, weighting=weighting or "none", **kw)
-    raise InputDataError(f"method must be 'n4sid' or 'pbsid', got {method!r}")
+        model = identify_n4sid(u, y, dt, weighting=weighting or "n4sid", **kw)
+    elif method == "pbsid":
+        model = identify_pbsid(u, y, dt, weighting=weighting or "none", **kw)
+    else:
+        raise InputDataError(f"method must be 'n4sid' or 'pbsid', got {method!r}")
+    _require_periods(model, usable)
+    return model
+
+
+def _usable_stretch(info: dict, dt: float, decimate: int) -> dict:
+    """Duration and sample counts of the window identify_tower actually fits."""
+    n = int(info["samples"])
+    return {"source": info["source"], "t_range": info["t_range"], "samples": n,
+            "seconds": n * dt, "decimate": int(decimate),
+            "samples_decimated": -(-n // int(decimate)), "rate_hz": 1.0 / (dt * decimate)}
+
+
+def _require_duration(usable: dict, need_s: float, why: str) -> None:
+    """Refuse a fit on less than `need_s` seconds of usable data (InputDataError)."""
+    if usable["seconds"] >= need_s:
+        return
+    t0, t1 = usable["t_range"]
+    raise InputDataError(
+        f"{usable['source']}: too little data to identify the tower: {usable['seconds']:.0f} s "
+        f"usable (t = {t0:.6g}-{t1:.6g} s after --t-min/--t-max; {usable['samples']} samples, "
+        f"{usable['samples_decimated']} at {usable['rate_hz']:.3g} Hz after --decimate "
+        f"{usable['decimate']}); {why}. Use a longer record (one reaching t = "
+        f"{t0 + need_s:.0f} s with this --t-min), or widen the window (--t-min lower, "
+        "--t-max higher) if the start-up transient allows")
+
+
+def _require_periods(model: StateSpaceModel, usable: dict) -> None:
+    """Refuse a model whose slowest lightly damped mode the data cover too few periods of."""
+    f_slow = _slowest_oscillation(model.A, model.B, model.C, model.dt)
+    if f_slow is None:
+        return
+    need = MIN_IDENTIFICATION_PERIODS / f_slow
+    _require_duration(usable, need,
+                      f"the identified model's slowest lightly damped mode ({f_slow:.3g} Hz) "
+                      f"needs at least {MIN_IDENTIFICATION_PERIODS:g} periods, i.e. "
+                      f"{need:.0f} s (a mode far below the tower's is typical of too short a "
+                      "fit)")
 
 
 def operating_modes(data: str | Path | xr.Dataset, structural: StateSpaceModel, *,
