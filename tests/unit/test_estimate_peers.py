@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 from towerwind.aero import read_rosco_cp_ct_cq
 from towerwind.cli import app
 from towerwind.estimate import AeroSurface, peers
-from towerwind.exceptions import InputDataError
+from towerwind.exceptions import ConfigurationError, InputDataError
 from towerwind.turbine import load_turbine
 
 
@@ -185,6 +185,8 @@ def test_cli_baselines_reach_the_report(monkeypatch, tmp_path):
 
     monkeypatch.setattr(peers, "welib_wind_estimate", fake_welib)
     monkeypatch.setattr(peers, "rosco_wind_estimate", lambda d, **kw: d["RtVAvgxh"].values - 0.2)
+    # the plumbing only: the DISCON.IN check (needs rosco) is tested below
+    monkeypatch.setattr(peers, "rosco_files", lambda discon, turbine: (None, "DISCON.IN", None))
     deck = tmp_path / "wt.fst"
     deck.write_text("")
     out = tmp_path / "e.nc"
@@ -202,3 +204,85 @@ def test_cli_baselines_reach_the_report(monkeypatch, tmp_path):
     est = xr.open_dataset(out)
     assert {"RtVAvgxh_welib_est", "RtAeroFxh_welib_est", "RtVAvgxh_rosco_est"} <= set(est)
     est.close()
+
+
+def _discon(path, radius, gearbox):
+    path.write_text(f"{radius:.3f}   ! WE_BladeRadius - Blade length [m]\n"
+                    f"{gearbox:.1f}    ! WE_GearboxRatio - Gearbox ratio [-]\n"
+                    '"perf.txt"   ! PerfFileName - performance tables\n')
+    (path.parent / "perf.txt").write_text("")
+    return path
+
+
+def test_discon_of_another_turbine_is_named(tmp_path):
+    five, wp = load_turbine("nrel-5mw"), load_turbine("windpact-1.5mw")
+    d5 = _discon(tmp_path / "DISCON.IN", 63.0, 97.0)
+    assert peers.discon_turbine_mismatch(d5, five) is None
+    why = peers.discon_turbine_mismatch(d5, wp)
+    assert "WE_BladeRadius is 63 m" in why and "35 m" in why
+    # the gearbox ratio is checked too (same rotor radius, another drivetrain)
+    (tmp_path / "g").mkdir()
+    dg = _discon(tmp_path / "g" / "DISCON.IN", 35.0, 97.0)
+    assert "WE_GearboxRatio" in peers.discon_turbine_mismatch(dg, wp)
+    assert peers.discon_turbine_mismatch(_discon(dg, 35.2, 88.0), wp) is None  # within 2 %
+
+
+def test_rosco_refuses_the_5mw_discon_for_another_turbine(tmp_path):
+    pytest.importorskip("rosco")
+    wp = load_turbine("windpact-1.5mw")
+    # the wheel's default DISCON.IN is the NREL 5MW's: fine for it, refused for WindPACT
+    assert peers.rosco_files(None, load_turbine("nrel-5mw"))[1].name == "DISCON.IN"
+    with pytest.raises(peers.PeerUnavailable, match="--rosco-discon PATH"):
+        peers.rosco_files(None, wp)
+    with pytest.raises(ConfigurationError, match="not a DISCON.IN of windpact-1.5mw"):
+        peers.rosco_files(_discon(tmp_path / "DISCON.IN", 63.0, 97.0), wp)
+    assert peers.rosco_files(_discon(tmp_path / "DISCON.IN", 35.0, 87.965), wp)[1] \
+        == tmp_path / "DISCON.IN"
+
+
+def _csv_record(tmp_path, T=1400, dt=0.05):
+    ds = _record(T=T, dt=dt)
+    truth = np.full(T, 12.0)
+    ds = ds.assign(RtVAvgxh=("time", truth, {"units": "m/s"}),
+                   Wind1VelX=("time", truth, {"units": "m/s"}),
+                   GenSpeed=("time", np.full(T, 1173.7), {"units": "rpm"}))
+    p = tmp_path / "rec.csv"
+    df = pd.DataFrame({"Time": ds["time"].values} | {k: ds[k].values for k in ds.data_vars})
+    df.to_csv(p, index=False)
+    return p
+
+
+def test_cli_rosco_on_windpact_without_discon_is_refused_before_the_work(tmp_path):
+    pytest.importorskip("rosco")
+    rec = _csv_record(tmp_path)
+    out = tmp_path / "e.nc"
+    r = CliRunner().invoke(app, ["estimate", str(rec), "--turbine", "windpact-1.5mw",
+                                 "--baseline", "rosco", "--t-min", "10", "--out", str(out)])
+    assert r.exit_code != 0
+    msg = str(r.exception) + r.output
+    assert "--baseline rosco" in msg and "--rosco-discon PATH" in msg and "NREL 5MW" in msg
+    assert not out.exists()
+
+
+def test_cli_welib_without_deck_says_how_to_give_one(tmp_path):
+    rec = _csv_record(tmp_path)
+    out = tmp_path / "e.nc"
+    r = CliRunner().invoke(app, ["estimate", str(rec), "--turbine", "nrel-5mw",
+                                 "--baseline", "welib", "--t-min", "10", "--out", str(out)])
+    assert r.exit_code != 0
+    msg = " ".join((str(r.exception) + r.output).split())  # rich may wrap lines
+    assert "got None" not in msg
+    for how in ("--deck PATH", "--turbine PATH.fst", "next to the record", "input_deck"):
+        assert how in msg
+    assert not out.exists()
+    r = CliRunner().invoke(app, ["estimate", str(rec), "--turbine", "nrel-5mw", "--baseline",
+                                 "welib", "--deck", str(tmp_path / "no.fst"), "--t-min", "10",
+                                 "--out", str(out)])
+    assert r.exit_code != 0 and "no such file" in str(r.exception) + r.output
+
+
+def test_welib_without_deck_says_how_to_give_one(five_mw):
+    pytest.importorskip("welib.kalman.TN")
+    t, surf = five_mw
+    with pytest.raises(peers.PeerUnavailable, match="--deck PATH.*--turbine PATH.fst"):
+        peers.welib_wind_estimate(_record(), None, surf, t)

@@ -41,10 +41,11 @@ def register(app: typer.Typer) -> None:
         no_calibration: bool = typer.Option(False, "--no-calibration",
                                             help="Run uncalibrated (steady BEM as is)"),
         wind_reference: str = typer.Option(
-            "RtVAvgxh", "--wind-reference",
+            None, "--wind-reference",
             help="Channel of the calibration record with the reference rotor-effective wind "
                  "(m/s), e.g. a lidar's; without RtAeroFxh/RtAeroMxh the thrust and torque "
-                 "scales come from the tower model's static gain and the drivetrain balance"),
+                 "scales come from the tower model's static gain and the drivetrain balance "
+                 "[default: RtVAvgxh]"),
         baseline: list[str] = typer.Option(
             None, "--baseline",
             help="Peer estimator run side by side (repeatable): rosco (ROSCO's compiled "
@@ -60,7 +61,8 @@ def register(app: typer.Typer) -> None:
         rosco_discon: Path = typer.Option(
             None, "--rosco-discon",
             help="ROSCO DISCON.IN of the turbine for --baseline rosco (default: the rosco "
-                 "package's NREL-5MW one)"),
+                 "package's NREL-5MW one, for the NREL 5MW only: another turbine needs "
+                 "its own)"),
         out: Path = typer.Option(..., "--out", help="Output .nc or .parquet"),
         json_: bool = typer.Option(False, "--json", help="Print metrics as JSON"),
     ) -> None:
@@ -86,9 +88,17 @@ def register(app: typer.Typer) -> None:
         bad = [b for b in (baseline or []) if b not in PEERS]
         if bad:
             raise ConfigurationError(f"--baseline {bad[0]!r}: choose from {', '.join(PEERS)}")
+        _check_exclusive_options(no_calibration=no_calibration,
+                                 calibration_record=calibration_record,
+                                 wind_reference=wind_reference, baseline=baseline or [],
+                                 deck=deck, rosco_discon=rosco_discon)
+        wind_reference = wind_reference or "RtVAvgxh"
         ds = read_record(data, nan="keep")
         check_scoring_window(ds, t_min)  # before the work, not after it
         t = load_turbine(turbine)
+        # a peer that cannot run is refused now, not after the estimate's work
+        peer_setup = {b: _peer_setup(b, data, deck, turbine, t, rosco_discon)
+                      for b in dict.fromkeys(baseline or [])}
         tm = TowerModel.load(model) if model is not None else None
         # dropouts: tower channels bridged by prediction, operating inputs held; flagged
         ds = bridge_input_dropouts(ds, keep=tuple(tm.output_names) if tm is not None else ())
@@ -116,7 +126,7 @@ def register(app: typer.Typer) -> None:
             method = ["fused" if tm is not None else "rotor-ekf"]
         cal = None
         cal_source = "none"
-        if calibration_record is not None and not no_calibration:
+        if calibration_record is not None:
             # unused channels may have gaps; calibrate() refuses them in what it uses
             cal_ds = read_record(calibration_record, nan="keep")
             if tm is not None:
@@ -155,9 +165,8 @@ def register(app: typer.Typer) -> None:
                     if f"{q}_{m}_est" in base:
                         est[f"{q}_{m}-uncalibrated_est"] = base[f"{q}_{m}_est"]
         est.attrs["calibration_source"] = cal_source
-        for b in dict.fromkeys(baseline or []):
-            _run_peer(b, est, ds_full, data, deck or turbine, t, surf, rosco_discon, noise_accel,
-                      seed)
+        for b, setup in peer_setup.items():
+            _run_peer(b, setup, est, ds_full, t, surf, noise_accel, seed)
         write_record(est, out)
         if json_:
             res = score(est, ds, t_min=t_min)
@@ -178,9 +187,65 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"wrote {out}")
 
 
-def _run_peer(name, est, ds_full, data, deck, turbine, surf, rosco_discon, noise_accel,
-              seed) -> None:
-    """Run a peer on the full-rate record; its estimates go into ``est`` at est's times."""
+def _check_exclusive_options(*, no_calibration, calibration_record, wind_reference,
+                             baseline, deck, rosco_discon) -> None:
+    """Refuse options that the others make meaningless: silently ignoring one would let
+    the user believe it was applied."""
+    from towerwind.exceptions import ConfigurationError
+
+    if no_calibration and calibration_record is not None:
+        raise ConfigurationError(f"--no-calibration and --calibration-record "
+                                 f"{calibration_record} exclude each other: give one of them")
+    if no_calibration and wind_reference is not None:
+        raise ConfigurationError(f"--wind-reference {wind_reference} names the calibration's "
+                                 "reference wind, but --no-calibration runs without one: "
+                                 "give one of them")
+    if deck is not None and "welib" not in baseline:
+        raise ConfigurationError(f"--deck {deck} is only used by --baseline welib, which is "
+                                 "not asked for")
+    if rosco_discon is not None and "rosco" not in baseline:
+        raise ConfigurationError(f"--rosco-discon {rosco_discon} is only used by --baseline "
+                                 "rosco, which is not asked for")
+
+
+def _welib_deck(data, deck, turbine_arg):
+    """The record's OpenFAST .fst for welib: --deck, else --turbine X.fst, else one next
+    to the record or in its input_deck/ (ConfigurationError saying so when none)."""
+    from towerwind.estimate import peers
+    from towerwind.exceptions import ConfigurationError
+
+    if deck is not None:
+        if not deck.is_file():
+            raise ConfigurationError(f"--deck {deck}: no such file")
+        if deck.suffix.lower() != ".fst":
+            raise ConfigurationError(f"--deck {deck}: give the OpenFAST main input file (.fst)")
+        return deck
+    fst = peers.find_openfast_deck(data, turbine_arg)
+    if fst is None:
+        raise ConfigurationError(
+            f"--baseline welib needs the OpenFAST deck (.fst) of {data}: give it with --deck "
+            f"PATH.fst, or --turbine PATH.fst, or put one .fst next to the record or in "
+            f"{Path(data).resolve().parent / 'input_deck'}/ (none found there)")
+    return fst
+
+
+def _peer_setup(name, data, deck, turbine_arg, turbine, rosco_discon):
+    """What a peer needs, checked before the work: rosco's DISCON.IN, welib's deck."""
+    from towerwind.estimate import peers
+    from towerwind.exceptions import ConfigurationError
+
+    try:
+        if name == "rosco":
+            return peers.rosco_files(rosco_discon, turbine)[1]
+        return _welib_deck(data, deck, turbine_arg)
+    except peers.PeerUnavailable as e:
+        raise ConfigurationError(f"--baseline {name}: {e}") from e
+
+
+def _run_peer(name, setup, est, ds_full, turbine, surf, noise_accel, seed) -> None:
+    """Run a peer on the full-rate record; its estimates go into ``est`` at est's times.
+
+    ``setup`` is what :func:`_peer_setup` found: rosco's DISCON.IN or welib's deck."""
     import time
 
     import numpy as np
@@ -193,12 +258,11 @@ def _run_peer(name, est, ds_full, data, deck, turbine, surf, rosco_discon, noise
     t0 = time.perf_counter()
     try:
         if name == "rosco":
-            U = peers.rosco_wind_estimate(ds_full, discon=rosco_discon)
+            U = peers.rosco_wind_estimate(ds_full, discon=setup, turbine=turbine)
             F = None
         else:
-            fst = peers.find_openfast_deck(data, deck)
             U, F, _ = peers.welib_wind_estimate(
-                ds_full, fst, surf, turbine, accel_noise=noise_accel, seed=seed,
+                ds_full, setup, surf, turbine, accel_noise=noise_accel, seed=seed,
                 performance_file=peers.rosco_performance_file(turbine))
     except peers.PeerUnavailable as e:
         raise ConfigurationError(f"--baseline {name}: {e}") from e

@@ -30,11 +30,12 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from towerwind.exceptions import InputDataError
+from towerwind.exceptions import ConfigurationError, InputDataError
 
 __all__ = ["PEERS", "PeerUnavailable", "WELIB_SIGMA_MEASUREMENT", "WELIB_SIGMA_STATE",
            "WELIB_START_TIME",
-           "find_openfast_deck", "rosco_performance_file", "rosco_wind_estimate",
+           "discon_turbine_mismatch", "find_openfast_deck", "rosco_files",
+           "rosco_performance_file", "rosco_wind_estimate",
            "welib_accelerometer", "welib_inputs", "welib_wind_estimate"]
 
 #: Peer names as the CLI's ``--baseline`` takes them.
@@ -73,31 +74,66 @@ def _dt(ds: xr.Dataset) -> float:
     return float(d[0])
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """Silence stdout at the file-descriptor level: ROSCO's Fortran library prints its
-    banner and warnings there, which would corrupt a ``--json`` report on stdout."""
+def _flush_stdio() -> None:
+    """Flush Python's and C's buffered stdout, so that nothing written before a switch
+    of file descriptor 1 lands after it (or the other way round)."""
+    import ctypes
     import sys
 
-    sys.stdout.flush()
+    for stream in (sys.stdout, sys.__stdout__):
+        with contextlib.suppress(Exception):  # a closed or fd-less stream has nothing to flush
+            stream.flush()
+    with contextlib.suppress(Exception):  # no C library to ask (not a POSIX libc)
+        ctypes.CDLL(None).fflush(None)
+
+
+def _flush_fortran(lib: Any) -> None:
+    """Flush every unit of the gfortran runtime a ctypes library is linked with.
+
+    gfortran buffers unit 6 when stdout is not a terminal (a pipe, a file) and writes it
+    out only when the runtime exits, i.e. after towerwind has printed its report: it
+    must be flushed while file descriptor 1 still points elsewhere.
+    """
+    flush = getattr(lib, "_gfortran_flush_i4", None)  # None: not linked with gfortran
+    if flush is not None:
+        flush(None)  # a NULL unit flushes all units
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """Point file descriptor 1 at stderr while a peer's compiled code runs.
+
+    ROSCO's Fortran library writes its status lines and warnings to file descriptor 1
+    itself, whatever ``sys.stdout`` is, so swapping ``sys.stdout`` alone would let them
+    into a ``--json`` report on stdout. They go to stderr instead (its warnings are
+    worth seeing), and so does the peers' Python-level printing. Flushing before and
+    after keeps towerwind's own stdout output in order; callers flush the Fortran
+    runtime (:func:`_flush_fortran`) before the context ends.
+    """
+    import sys
+
+    _flush_stdio()
     try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # e.g. a captured stream without an fd
-        fd = None
-    if fd is None:
-        with contextlib.redirect_stdout(io.StringIO()):
-            yield
-        return
-    saved = os.dup(fd)
-    null = os.open(os.devnull, os.O_WRONLY)
+        saved = os.dup(1)
+    except OSError:  # no file descriptor 1 at all: nothing to protect
+        saved = None
+    target = None
     try:
-        os.dup2(null, fd)
-        with contextlib.redirect_stdout(io.StringIO()):
+        if saved is not None:
+            try:
+                target = os.dup(2)
+            except OSError:  # no stderr either: drop the peer's chatter
+                target = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(target, 1)
+        with contextlib.redirect_stdout(sys.stderr):
             yield
     finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-        os.close(null)
+        _flush_stdio()
+        if saved is not None:
+            os.dup2(saved, 1)
+            os.close(saved)
+        if target is not None:
+            os.close(target)
 
 
 # --------------------------------------------------------------------------- ROSCO
@@ -110,8 +146,42 @@ def _set_discon(text: str, key: str, value: str) -> str:
     return new
 
 
-def _rosco_files(discon: str | Path | None) -> tuple[Path, Path, Path]:
-    """(libdiscon, DISCON.IN, performance file) of the rosco wheel or a given DISCON.IN."""
+def _discon_number(text: str, key: str) -> float | None:
+    """The number on a DISCON.IN's ``value  ! key ...`` line (None if absent or not one)."""
+    m = re.search(rf"^\s*(\S+)\s+! {re.escape(key)}\b", text, flags=re.M)
+    if m is None:
+        return None
+    try:
+        return float(m.group(1))
+    except ValueError:
+        return None
+
+
+#: Relative tolerance of the DISCON.IN-vs-turbine check (as the turbine fingerprints').
+DISCON_RTOL = 0.02
+
+
+def discon_turbine_mismatch(discon: str | Path, turbine: Any) -> str | None:
+    """How a ROSCO ``DISCON.IN`` disagrees with ``turbine``, as text; None if it agrees.
+
+    ROSCO's EKF models the rotor with the DISCON's ``WE_BladeRadius`` (the tip radius),
+    ``WE_GearboxRatio`` and its Cp table: another turbine's values give a biased wind
+    (the NREL-5MW DISCON on the WindPACT 1.5 MW: bias +3.6 m/s). Entries the file
+    lacks are not compared.
+    """
+    text = Path(discon).read_text()
+    checks = (("WE_BladeRadius", "tip radius", "m", turbine.rotor.tip_radius),
+              ("WE_GearboxRatio", "gearbox ratio", "", turbine.drivetrain.gearbox_ratio))
+    for key, label, unit, want in checks:
+        got = _discon_number(text, key)
+        if got is not None and abs(got - want) > DISCON_RTOL * max(abs(got), abs(want)):
+            return (f"its {key} is {got:g}{' ' + unit if unit else ''}, the turbine's "
+                    f"{label} is {want:g}{' ' + unit if unit else ''}")
+    return None
+
+
+def _rosco_package() -> tuple[Path, Path]:
+    """(package folder, libdiscon) of the installed rosco wheel."""
     try:
         import rosco
         from rosco.toolbox.control_interface import ControllerInterface  # noqa: F401
@@ -122,16 +192,49 @@ def _rosco_files(discon: str | Path | None) -> tuple[Path, Path, Path]:
     lib = next(iter(sorted((root / "lib").glob("libdiscon*"))), None)
     if lib is None:
         raise PeerUnavailable(f"the rosco package has no compiled libdiscon in {root / 'lib'}")
-    if discon is None:
+    return root, lib
+
+
+def _check_discon_turbine(discon: Path, turbine: Any, default: bool) -> None:
+    """Refuse a DISCON.IN made for another turbine than ``turbine`` (None: not checked)."""
+    if turbine is None:
+        return
+    why = discon_turbine_mismatch(discon, turbine)
+    if why is None:
+        return
+    name = getattr(turbine, "name", "the turbine")
+    if default:
+        # ROSCO's DISCON is tuned per turbine (its EKF poles come from ROSCO's tuning of
+        # the full rotor model) and towerwind has no such tuning: refuse, do not guess
+        raise PeerUnavailable(
+            f"the rosco package's default DISCON.IN ({discon}) is the NREL 5MW's, not "
+            f"{name}'s ({why}); give a ROSCO DISCON.IN tuned for {name}, with its Cp/Ct/Cq "
+            "table as PerfFileName (CLI: --rosco-discon PATH; API: discon=PATH)")
+    raise ConfigurationError(f"--rosco-discon {discon} is not a DISCON.IN of {name}: {why}")
+
+
+def rosco_files(discon: str | Path | None = None, turbine: Any = None
+                ) -> tuple[Path, Path, Path]:
+    """(libdiscon, DISCON.IN, performance file) ROSCO's EKF will run with.
+
+    ``discon`` None takes the rosco wheel's NREL-5MW ``DISCON.IN``. With ``turbine``,
+    a DISCON.IN whose rotor radius or gearbox ratio is not the turbine's is refused
+    (:func:`discon_turbine_mismatch`): the default one with :class:`PeerUnavailable`,
+    a given one with :class:`ConfigurationError`.
+    """
+    root, lib = _rosco_package()
+    default = discon is None
+    if default:
         discon = root.parent / "Examples" / "Test_Cases" / "NREL-5MW" / "DISCON.IN"
         if not discon.exists():
             raise PeerUnavailable(f"the rosco package ships no NREL-5MW DISCON.IN ({discon})")
     discon = Path(discon)
-    if not discon.exists():
+    if not discon.is_file():
         raise PeerUnavailable(f"no DISCON.IN at {discon}")
     m = re.search(r'^\s*"?([^"\s]+)"?\s+! PerfFileName', discon.read_text(), flags=re.M)
     if m is None:
         raise InputDataError(f"{discon}: no PerfFileName entry (not a ROSCO DISCON.IN?)")
+    _check_discon_turbine(discon, turbine, default)
     perf = (discon.parent / m.group(1)).resolve()
     if not perf.exists():
         raise PeerUnavailable(f"{discon}: its performance file {perf} does not exist")
@@ -139,12 +242,14 @@ def _rosco_files(discon: str | Path | None) -> tuple[Path, Path, Path]:
 
 
 def rosco_wind_estimate(ds: xr.Dataset, *, discon: str | Path | None = None,
-                        generator_efficiency: float = 0.944) -> np.ndarray:
+                        turbine: Any = None,
+                        generator_efficiency: float | None = None) -> np.ndarray:
     """ROSCO's compiled EKF (``WE_Mode = 2``) fed the record sample by sample.
 
     Uses the ``rosco`` wheel's ``libdiscon`` through its ``ControllerInterface`` and a
     ROSCO ``DISCON.IN`` (default: the wheel's NREL-5MW one and its
-    ``Cp_Ct_Cq.NREL5MW.txt``). Only these entries are changed: ``LoggingLevel 1`` and
+    ``Cp_Ct_Cq.NREL5MW.txt``; refused when ``turbine`` is another turbine, see
+    :func:`rosco_files`). Only these entries are changed: ``LoggingLevel 1`` and
     open-loop mode (``OL_Mode 1``) with the record's pitch and generator torque as the
     open-loop table. Open loop is needed because ROSCO's EKF takes its pitch and torque
     inputs from the controller's OWN previous commands, not from the measurements: with
@@ -161,7 +266,11 @@ def rosco_wind_estimate(ds: xr.Dataset, *, discon: str | Path | None = None,
         ``GenTq`` (kN m) and ``Wind1VelX`` (m/s), uniform time (s).
     discon : path, optional
         A ROSCO ``DISCON.IN`` of the turbine (its ``PerfFileName`` relative to it).
-    generator_efficiency : float (-)
+    turbine : towerwind.turbine.Turbine, optional
+        The record's turbine: the DISCON.IN must agree with it (rotor radius, gearbox
+        ratio). Without it the DISCON.IN is taken as it is.
+    generator_efficiency : float (-), optional
+        Default: the turbine's, else the NREL 5MW's 0.944.
 
     Returns
     -------
@@ -171,16 +280,22 @@ def rosco_wind_estimate(ds: xr.Dataset, *, discon: str | Path | None = None,
     Raises
     ------
     PeerUnavailable
-        rosco not installed, or no DISCON.IN for the turbine.
+        rosco not installed, or no DISCON.IN for the turbine (the default one is the
+        NREL 5MW's).
+    ConfigurationError
+        A given DISCON.IN is not the turbine's.
     InputDataError
         Missing channels or a non-uniform record.
     """
     from towerwind.io import channel_si
 
     _require(ds, ("BldPitch1", "RotSpeed", "GenSpeed", "GenTq", "Wind1VelX"), "ROSCO's EKF")
-    lib, discon, perf = _rosco_files(discon)
+    lib, discon, perf = rosco_files(discon, turbine)
     from rosco.toolbox.control_interface import ControllerInterface
 
+    if generator_efficiency is None:
+        generator_efficiency = (turbine.drivetrain.generator_efficiency if turbine is not None
+                                else 0.944)
     t = ds["time"].values
     dt = _dt(ds)
     pit = channel_si(ds, "BldPitch1")
@@ -202,15 +317,19 @@ def rosco_wind_estimate(ds: xr.Dataset, *, discon: str | Path | None = None,
                    header="Time BldPitch GenTq\n(s) (rad) (N m)", comments="! ")
         # ROSCO writes its outputs and reads OL_Filename relative to the working folder
         os.chdir(tmp)
-        with _quiet_stdout():
+        with _stdout_to_stderr():
             ci = ControllerInterface(str(lib), param_filename="DISCON.IN", DT=dt,
                                      sim_name="wse", pitch=float(np.degrees(pit[0])))
-            for k in range(t.size):
-                ci.call_controller(dict(iStatus=1, t=t[k], dt=dt, bld_pitch=pit[k],
-                                        gen_torque=tq[k], gen_speed=gs[k],
-                                        gen_eff=generator_efficiency, rot_speed=om[k],
-                                        Y_MeasErr=0.0, ws=ws[k], Yaw_fromNorth=0.0))
-            ci.kill_discon()
+            try:
+                for k in range(t.size):
+                    ci.call_controller(dict(iStatus=1, t=t[k], dt=dt, bld_pitch=pit[k],
+                                            gen_torque=tq[k], gen_speed=gs[k],
+                                            gen_eff=generator_efficiency, rot_speed=om[k],
+                                            Y_MeasErr=0.0, ws=ws[k], Yaw_fromNorth=0.0))
+            finally:
+                # before the library is unloaded and fd 1 restored (see _flush_fortran)
+                _flush_fortran(ci.discon)
+                ci.kill_discon()
         lines = (tmp / "wse.RO.dbg").read_text().splitlines()
         names = lines[1].split()
         data = np.loadtxt(lines[3:])
@@ -402,8 +521,10 @@ def welib_wind_estimate(ds: xr.Dataset, fst: str | Path, surface: Any, turbine: 
         raise PeerUnavailable(f"welib's TN-KF needs welib (see towerwind.estimate.peers): {e}"
                               ) from e
     if fst is None or not Path(fst).exists():
-        raise PeerUnavailable(f"welib's TN-KF needs the record's OpenFAST deck (.fst), got "
-                              f"{fst!r}")
+        raise PeerUnavailable(
+            f"welib's TN-KF needs the record's OpenFAST deck (.fst), got {fst!r}: pass its "
+            "path as fst (find_openfast_deck finds one next to the record or in its "
+            "input_deck/; CLI: --deck PATH, or --turbine PATH.fst)")
     t_all = ds["time"].values
     i0 = int(np.searchsorted(t_all, t_all[0] + start_time - 1e-9))
     if t_all[-1] - t_all[min(i0, t_all.size - 1)] < 1.0:
