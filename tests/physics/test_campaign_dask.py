@@ -33,7 +33,7 @@ CAMPAIGN = {
     "seeds": [1, 2],
     "methods": ["rls", "fused"],
     "grid_points": 9,
-    "identification": {"duration": 120.0, "wind_speed": 18.0},
+    "identification": {"duration": 180.0, "wind_speed": 18.0},
 }
 
 

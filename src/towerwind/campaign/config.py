@@ -38,7 +38,10 @@ class IdentificationConfig(_Strict):
 
     wind_speed: float = Field(18.0, gt=0, description="mean hub wind speed (m/s)")
     turbulence_intensity: float = Field(0.16, gt=0, lt=1)
-    duration: float = Field(600.0, gt=0, description="simulated seconds (after spin-up)")
+    # identify_tower refuses under 120 s of usable data (docs/sysid.md, "Record length"):
+    # say so when the campaign is loaded, not after its simulations
+    duration: float = Field(600.0, ge=120.0,
+                            description="simulated seconds (after spin-up), at least 120")
     seed: int = 9001
     prbs_amplitude_deg: float = Field(0.5, ge=0)
     order: int | Literal["auto"] = "auto"
