@@ -102,8 +102,12 @@ def test_dropouts_are_bridged_and_flagged(method):
 
 def test_model_for_another_sample_rate_is_refused():
     est = ThrustEstimator(_model(dt=0.01)).fit()
-    with pytest.raises(ModelError, match=r"dt=0.01 s.*dt=0.005 s"):
+    with pytest.raises(ModelError, match=r"dt=0.01 s.*dt=0.005 s.*one sample in 2.*"
+                                         r"record_at_dt\(ds, 0.01\)"):
         est.run(_record(np.zeros(100), dt=0.005))
+    # a record slower than the model cannot be brought to its rate: no such hint
+    with pytest.raises(ModelError, match=r"sample rate$"):
+        est.run(_record(np.zeros(100), dt=0.02))
 
 
 def test_model_for_another_turbine_is_refused():

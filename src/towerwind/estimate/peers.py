@@ -57,8 +57,8 @@ WELIB_SIGMA_MEASUREMENT = {"TTacc": 0.08, "omega": 0.05, "Qgen": 1e6, "pitch": 2
 def _require(ds: xr.Dataset, channels: tuple[str, ...], who: str) -> None:
     missing = [c for c in channels if c not in ds]
     if missing:
-        raise InputDataError(f"{who} needs channel(s) {missing} "
-                             f"({ds.attrs.get('source', 'record')})")
+        raise InputDataError(f"{ds.attrs.get('source', 'record')}: {who} needs the "
+                             f"channel(s) {', '.join(missing)}, which the record lacks")
     # the peers have no dropout handling: a NaN would propagate through their filters
     bad = [c for c in channels if not np.all(np.isfinite(ds[c].values))]
     if bad:

@@ -261,8 +261,13 @@ class TowerModel:
         """
         where = self.source or "tower model"
         if dt is not None and abs(dt - self.dt) > 1e-6 * self.dt:
+            k = self.dt / dt
+            hint = (f"; or keep one sample in {round(k)} of the record "
+                    f"(towerwind.pipeline.record_at_dt(ds, {self.dt:g}), as `towerwind "
+                    "estimate` does)" if k > 1.5 and abs(k - round(k)) < 1e-6 * k else "")
             raise ModelError(f"{where} was identified at dt={self.dt:g} s but {source} has "
-                             f"dt={dt:g} s; identify a model at the record's sample rate")
+                             f"dt={dt:g} s; identify a model at the record's sample rate"
+                             + hint)
         prov = self.meta.get("provenance") if isinstance(self.meta, dict) else None
         fp = prov.get("turbine_fingerprint") if isinstance(prov, dict) else None
         if fp is None and isinstance(self.meta, dict):
