@@ -85,6 +85,9 @@ def register(app: typer.Typer) -> None:
 
         if out.suffix.lower() not in (".nc", ".parquet"):
             raise ConfigurationError(f"--out {out}: write .nc or .parquet")  # before the work
+        from towerwind.cli._common import prepare_output
+
+        prepare_output(out)  # before the work, not after it
         bad = [b for b in (baseline or []) if b not in PEERS]
         if bad:
             raise ConfigurationError(f"--baseline {bad[0]!r}: choose from {', '.join(PEERS)}")

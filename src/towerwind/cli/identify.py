@@ -66,6 +66,11 @@ def register(app: typer.Typer) -> None:
 
             raise ConfigurationError(f"--output {output!r}: one tower channel per model "
                                      "(identify one model per sensor)")
+        from towerwind.cli._common import prepare_output
+
+        prepare_output(out)  # before the identification, not after it
+        if plots is not None:
+            prepare_output(plots, directory=True, option="--plots")
         inputs = [s.strip() for s in input.split(",") if s.strip()]
         input_arg: str | list[str] = inputs[0] if len(inputs) == 1 else inputs
         if order == "auto":
