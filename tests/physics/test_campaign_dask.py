@@ -194,3 +194,15 @@ def test_failing_case_is_isolated(campaign, tmp_path):
     assert status["complete"] is False and status["failed"] == 4
     assert any("sensor file corrupt" in e for e in status["errors"].values())
     assert len(list((tmp_path / "fail" / "cases").glob("*.error.json"))) == 4
+
+
+def test_model_file_carries_its_calibration(campaign):
+    """`towerwind estimate --model out/model/tower-<hash>.json` must run calibrated."""
+    from towerwind.estimate.pipeline import model_calibration
+
+    _, model_dir, _ = campaign
+    (model,) = model_dir.glob("tower-*.json")
+    assert not list(model_dir.glob("*.calibration.json"))
+    cal, source = model_calibration(model, "windpact-1.5mw", from_source=False)
+    assert source.startswith("stored in the model file")
+    assert cal["thrust_scale"] > 0 and "dynamic_correction" in cal

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 import warnings
 from pathlib import Path
@@ -15,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from towerwind._cache import atomic_write_text, content_hash, file_digest
+from towerwind._cache import content_hash, file_digest
 from towerwind._json import finite_float
-from towerwind.campaign.config import CampaignConfig
+from towerwind.campaign.config import CampaignConfig, resolve_grid_width, rotor_grid_width
+from towerwind.exceptions import InputDataError, ModelError
 
-__all__ = ["prepare_model", "run_case"]
+__all__ = ["load_calibration", "prepare_model", "run_case"]
 
 #: Wind truth the campaign scores against (AeroDyn's rotor-averaged relative wind).
 WIND_TRUTH = "RtVAvgxh"
@@ -32,6 +34,103 @@ def _noise(cfg: dict[str, Any]) -> dict[str, float]:
     return {k: float(v) for k, v in out.items() if v}
 
 
+def _model_key(cfg: CampaignConfig) -> str:
+    """Hash of everything the campaign's tower model and calibration depend on."""
+    from towerwind import __version__
+
+    if cfg.model is not None:
+        return content_hash({"model": file_digest(cfg.model), "version": __version__})
+    turbine_token = (file_digest(cfg.turbine) if Path(cfg.turbine).is_file()
+                     else cfg.turbine.lower())
+    return content_hash({
+        "identification": cfg.identification.model_dump(mode="json"),
+        "identification_file": (file_digest(cfg.identification_file)
+                                if cfg.identification_file else None),
+        "turbine": turbine_token, "dt": cfg.dt, "measurement": cfg.measurement,
+        "grid_points": cfg.grid_points, "grid_width": cfg.grid_width,
+        "shear": cfg.shear_exponent, "version": __version__,
+    })
+
+
+def _sidecar(model_path: str | Path) -> Path:
+    """Where campaigns before the calibration moved into the model file kept it."""
+    return Path(Path(model_path).with_suffix("").as_posix() + ".calibration.json")
+
+
+def _is_prepared(path: Path) -> bool:
+    """A finished model: calibration inside (current) or beside it (older folders)."""
+    if not path.is_file():
+        return False
+    if _sidecar(path).is_file():
+        return True
+    meta = json.loads(path.read_text()).get("meta") or {}
+    return bool(meta.get("calibration"))
+
+
+def _identification_record(cfg: CampaignConfig, turbine: Any) -> tuple[Any, float, str]:
+    """The record the model and calibration are made on, its start-up cut, its name."""
+    from towerwind import pipeline
+
+    if cfg.identification_file is not None:
+        from towerwind.io import read_record
+
+        return read_record(cfg.identification_file), 60.0, str(cfg.identification_file)
+    idc = cfg.identification
+    rec = pipeline.simulate_case(turbine, idc.wind_speed, idc.turbulence_intensity,
+                                 idc.duration, idc.seed,
+                                 prbs_amplitude_deg=idc.prbs_amplitude_deg, dt=cfg.dt,
+                                 spinup=cfg.spinup, grid_points=cfg.grid_points,
+                                 grid_width=cfg.grid_width,
+                                 shear_exponent=cfg.shear_exponent)
+    name = (f"campaign identification record ({idc.wind_speed:g} m/s, TI "
+            f"{100 * idc.turbulence_intensity:g} %, {idc.duration:g} s, seed {idc.seed})")
+    return rec, cfg.spinup, name
+
+
+def _identify(cfg: CampaignConfig, rec: Any, t_min: float, turbine: Any) -> Any:
+    """identify_tower on the campaign's record; "too short" named by the campaign's key."""
+    from towerwind import pipeline
+
+    def fit(decimate: int) -> Any:
+        model = pipeline.identify_tower_model(rec, output=cfg.measurement,
+                                              order=cfg.identification.order,
+                                              decimate=decimate, t_min=t_min, turbine=turbine)
+        model.meta["campaign_identification_decimate"] = decimate
+        return model
+
+    try:
+        return fit(1)
+    except InputDataError as exc:
+        if "too little data" not in str(exc):
+            raise
+        first = exc
+    # at the full 100 Hz the automatic order of the NREL 5 MW's 600-s record adds a
+    # spurious 0.08-Hz mode that 600 s cannot cover 50 periods of; at 50 Hz (the demo's
+    # default decimation) it identifies the tower. Deterministic: same record, same model
+    try:
+        return fit(2)
+    except InputDataError:
+        if cfg.identification_file is not None:
+            raise first from None
+        # identify_tower's advice names its CLI options (--t-min, ...); a campaign user
+        # sets the record length with identification.duration
+        raise InputDataError(_too_short_message(cfg, turbine, str(first))) from first
+
+
+def _too_short_message(cfg: CampaignConfig, turbine: Any, detail: str) -> str:
+    dur = cfg.identification.duration
+    why = re.search(r"the identified model's slowest lightly damped mode \([^)]*\) needs at "
+                    r"least \S+ periods, i\.e\. (\d+) s", detail)
+    if why is None:
+        return (f"identification.duration {dur:g} s is too short to identify the tower "
+                f"model of {turbine.name} ({detail}); set identification.duration longer "
+                "(default 600 s)")
+    need = 10 * math.ceil(int(why.group(1)) / 10 + 1)  # with a little margin, round 10 s
+    return (f"identification.duration {dur:g} s is too short to identify the tower model "
+            f"of {turbine.name}: {why.group(0)}; set identification.duration to at least "
+            f"{need:g} s (default 600 s)")
+
+
 def prepare_model(cfg: CampaignConfig, model_dir: str | Path, *, progress: bool = False
                   ) -> Path:
     """Identify (once) the tower model and aero calibration every case uses.
@@ -42,60 +141,61 @@ def prepare_model(cfg: CampaignConfig, model_dir: str | Path, *, progress: bool 
     Returns
     -------
     pathlib.Path
-        The model JSON; its calibration is in ``<same stem>.calibration.json``.
+        The model JSON, carrying its calibration in ``meta["calibration"]`` (as
+        ``towerwind identify`` stores it), so that ``towerwind estimate --model`` on it
+        runs calibrated.
     """
-    from towerwind import __version__, pipeline
+    from towerwind import pipeline
+    from towerwind.estimate.pipeline import store_calibration
 
+    cfg = resolve_grid_width(cfg)
     model_dir = Path(model_dir)
     model_dir.mkdir(parents=True, exist_ok=True)
-    turbine_token = (file_digest(cfg.turbine) if Path(cfg.turbine).is_file()
-                     else cfg.turbine.lower())
-    if cfg.model is not None:
-        key = content_hash({"model": file_digest(cfg.model), "version": __version__})
-    else:
-        key = content_hash({
-            "identification": cfg.identification.model_dump(mode="json"),
-            "identification_file": (file_digest(cfg.identification_file)
-                                    if cfg.identification_file else None),
-            "turbine": turbine_token, "dt": cfg.dt, "measurement": cfg.measurement,
-            "grid_points": cfg.grid_points, "shear": cfg.shear_exponent,
-            "version": __version__,
-        })
-    path = model_dir / f"tower-{key}.json"
-    cal_path = model_dir / f"tower-{key}.calibration.json"
-    if path.is_file() and cal_path.is_file():
+    path = model_dir / f"tower-{_model_key(cfg)}.json"
+    if _is_prepared(path):
         return path
     t0 = time.perf_counter()
     turbine = pipeline._turbine(cfg.turbine)
-    idc = cfg.identification
-    if cfg.identification_file is not None:
-        from towerwind.io import read_record
-
-        rec = read_record(cfg.identification_file)
-        t_min = 60.0
-    else:
-        rec = pipeline.simulate_case(turbine, idc.wind_speed, idc.turbulence_intensity,
-                                     idc.duration, idc.seed,
-                                     prbs_amplitude_deg=idc.prbs_amplitude_deg, dt=cfg.dt,
-                                     spinup=cfg.spinup, grid_points=cfg.grid_points,
-                                     shear_exponent=cfg.shear_exponent)
-        t_min = cfg.spinup
+    rec, t_min, record_name = _identification_record(cfg, turbine)
     if cfg.model is not None:
         from towerwind.sysid import StateSpaceModel
 
         model = StateSpaceModel.from_json(cfg.model)
     else:
-        model = pipeline.identify_tower_model(rec, output=cfg.measurement, order=idc.order,
-                                              decimate=1, t_min=t_min, turbine=turbine)
+        model = _identify(cfg, rec, t_min, turbine)
+    cal = pipeline.calibrate_aero(rec, turbine, t_min=t_min, model=model)
+    # in the model file, not beside it: the file alone is then a calibrated estimator
+    store_calibration(model, cal, record=record_name, turbine=turbine)
     model.meta["campaign_identification_seconds"] = time.perf_counter() - t0
     model.to_json(path)
-    cal = pipeline.calibrate_aero(rec, turbine, t_min=t_min, model=path)
-    atomic_write_text(cal_path, json.dumps(cal, indent=1, default=float))
     if progress:
         from rich import print as rprint
 
         rprint(f"tower model identified in {time.perf_counter() - t0:.1f} s -> {path}")
     return path
+
+
+def load_calibration(model_path: str | Path, turbine: Any) -> dict[str, Any]:
+    """The calibration of a campaign's tower model: stored in it, or beside it (older)."""
+    from towerwind.estimate.pipeline import model_calibration
+
+    sidecar = _sidecar(model_path)
+    if sidecar.is_file():
+        return json.loads(sidecar.read_text())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cal, _ = model_calibration(model_path, turbine, from_source=False)
+    if cal is None:
+        raise ModelError(f"{model_path}: the campaign's tower model carries no calibration "
+                         "(meta.calibration) and has no .calibration.json beside it; delete "
+                         "it to have the campaign identify it again")
+    return dict(cal)
+
+
+def _grid_width(cfg: dict[str, Any], turbine: Any) -> float:
+    """The config's field side (m), or the rotor-sized default when it has none."""
+    width = cfg.get("grid_width")
+    return float(width) if width is not None else rotor_grid_width(turbine.rotor.tip_radius)
 
 
 def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, *,
@@ -109,7 +209,7 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
     cfg : dict
         :class:`~towerwind.campaign.config.CampaignConfig` as JSON.
     model_path : str
-        Tower model from :func:`prepare_model` (calibration beside it).
+        Tower model from :func:`prepare_model` (its calibration in it).
     nc_dir : str, optional
         Write the case's estimates dataset there as ``<key>.nc``.
 
@@ -126,8 +226,7 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
     from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
 
     turbine = pipeline._turbine(cfg["turbine"])
-    cal_path = Path(model_path).with_suffix("").as_posix() + ".calibration.json"
-    calibration = json.loads(Path(cal_path).read_text())
+    calibration = load_calibration(model_path, turbine)
     if spec.get("openfast_file"):
         from towerwind.io import read_record
 
@@ -139,6 +238,7 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
         rec = pipeline.simulate_case(turbine, spec["wind_speed"], spec["turbulence_intensity"],
                                      cfg["duration"], seed, dt=cfg["dt"], spinup=cfg["spinup"],
                                      grid_points=cfg["grid_points"],
+                                     grid_width=_grid_width(cfg, turbine),
                                      shear_exponent=cfg["shear_exponent"])
         t_min = float(cfg["spinup"])
     methods = [m for m in cfg["methods"] if m != "hub"]

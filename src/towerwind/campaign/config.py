@@ -19,14 +19,48 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from towerwind.exceptions import ConfigurationError
+from towerwind.sysid.tower import RELIABLE_IDENTIFICATION_SECONDS
 
-__all__ = ["CampaignConfig", "CaseSpec", "IdentificationConfig", "load_campaign"]
+__all__ = ["CampaignConfig", "CaseSpec", "IdentificationConfig", "default_methods",
+           "load_campaign", "resolve_grid_width", "rotor_grid_width"]
 
 KNOWN_METHODS = ("rls", "augmented", "fused", "fused-ekf", "rotor-ekf", "hub")
+#: methods that hold the mean thrust from the tower channel's static level; an
+#: accelerometer has none (ModelError "mean thrust is not observable" in every case)
+STATIC_LEVEL_METHODS = ("rls", "augmented")
+#: tower channels without a static response (acceleration)
+NO_STATIC_LEVEL = ("YawBrTAxp",)
+#: the thesis's field side (Table 5.1), enough for the 70-m WindPACT rotor
+THESIS_GRID_WIDTH = 120.0
+#: field side per tip radius for larger rotors: the rule `towerwind demo` sizes its
+#: field with (145 m for the 63-m NREL 5 MW), a margin of ~15 % beyond the rotor disk
+GRID_WIDTH_PER_TIP_RADIUS = 2.3
+
+
+def rotor_grid_width(tip_radius: float) -> float:
+    """Side (m) of a turbulence grid that covers a rotor of `tip_radius` (m).
+
+    The thesis's 120 m for rotors it covers, else ``ceil(2.3 R)`` (same rule as
+    ``towerwind demo``).
+    """
+    return max(THESIS_GRID_WIDTH, float(np.ceil(GRID_WIDTH_PER_TIP_RADIUS * tip_radius)))
+
+
+def default_methods(measurement: str) -> list[str]:
+    """Methods run when the campaign gives none: ``rls``, or ``fused`` for an accelerometer."""
+    return ["fused"] if measurement in NO_STATIC_LEVEL else ["rls"]
 
 
 class _Strict(BaseModel):
@@ -38,13 +72,25 @@ class IdentificationConfig(_Strict):
 
     wind_speed: float = Field(18.0, gt=0, description="mean hub wind speed (m/s)")
     turbulence_intensity: float = Field(0.16, gt=0, lt=1)
-    # identify_tower refuses under 120 s of usable data (docs/sysid.md, "Record length"):
-    # say so when the campaign is loaded, not after its simulations
-    duration: float = Field(600.0, ge=120.0,
-                            description="simulated seconds (after spin-up), at least 120")
+    # identify_tower refuses under 120 s, and under 50 periods of the model's slowest mode
+    # (124 s for the WindPACT); from 180 s its fits were reliable (docs/sysid.md, "Record
+    # length"): say so when the campaign is loaded, not after its simulations
+    duration: float = Field(600.0, description="simulated seconds (after spin-up), at "
+                            f"least {RELIABLE_IDENTIFICATION_SECONDS:g}")
     seed: int = 9001
     prbs_amplitude_deg: float = Field(0.5, ge=0)
     order: int | Literal["auto"] = "auto"
+
+    @field_validator("duration")
+    @classmethod
+    def _long_enough(cls, v: float) -> float:
+        if not v >= RELIABLE_IDENTIFICATION_SECONDS:
+            raise ValueError(
+                f"{v:g} s is too short to identify the tower model on: at least "
+                f"{RELIABLE_IDENTIFICATION_SECONDS:g} s is needed (shorter records leave too "
+                "few periods of the slowest tower mode or misplace it, docs/sysid.md "
+                "\"Record length\"); set identification.duration to 180 or more")
+        return v
 
 
 class NoiseConfig(_Strict):
@@ -72,10 +118,12 @@ class CampaignConfig(_Strict):
     seeds : list of int
         Turbulence seeds (IEC DLC 1.2 uses 6 per wind-speed bin).
     methods : list of str
-        Estimator methods: ``rls`` (thesis KF+RLS), ``augmented``, ``fused`` (the
-        fused EKF with the dynamic correction of the campaign's calibration; the filter
-        without it, ``fused-ekf``, is then added as the ablation), ``fused-ekf``,
-        ``rotor-ekf``; the hub anemometer is always reported as a baseline.
+        Estimator methods (default ``[rls]``; ``[fused]`` with ``YawBrTAxp``, where
+        ``rls`` and ``augmented`` are refused): ``rls`` (thesis KF+RLS), ``augmented``,
+        ``fused`` (the fused EKF with the dynamic correction of the campaign's
+        calibration; the filter without it, ``fused-ekf``, is then added as the
+        ablation), ``fused-ekf``, ``rotor-ekf``; the hub anemometer is always reported
+        as a baseline.
     measurement : str
         Tower channel the estimator uses (``TTDspFA``, ``YawBrTAxp``, ``TwrBsMyt``).
     spinup : float (s)
@@ -86,6 +134,11 @@ class CampaignConfig(_Strict):
         Power-law shear exponent (default 0.2).
     grid_points : int
         Turbulence grid points per side (default 15).
+    grid_width : float (m), optional
+        Side of the square turbulence grid; default sized to the rotor
+        (:func:`rotor_grid_width`: 120 m, thesis Table 5.1, or ``ceil(2.3 R)`` for a
+        larger rotor, 145 m for the NREL 5 MW). Must cover the rotor and stay above
+        the ground.
     save_netcdf : bool
         Also write each case's record and estimates as NetCDF.
     openfast_files : list of path, optional
@@ -116,12 +169,33 @@ class CampaignConfig(_Strict):
     dt: float = Field(0.01, gt=0, le=0.1)
     shear_exponent: float = 0.2
     grid_points: int = Field(15, ge=3, le=64)
+    # None: sized to the turbine's rotor by load_campaign (rotor_grid_width)
+    grid_width: float | None = Field(None, gt=0)
     save_netcdf: bool = False
     identification: IdentificationConfig = Field(default_factory=IdentificationConfig)
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
     openfast_files: list[Path] = Field(default_factory=list)
     identification_file: Path | None = None
     model: Path | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _methods_for_measurement(cls, data: Any) -> Any:
+        # the default `rls` cannot run on an accelerometer: default to `fused` there
+        if isinstance(data, dict) and "methods" not in data:
+            data = {**data, "methods": default_methods(data.get("measurement", "TTDspFA"))}
+        return data
+
+    @model_validator(mode="after")
+    def _methods_observable(self) -> CampaignConfig:
+        bad = [m for m in self.methods if m in STATIC_LEVEL_METHODS]
+        if self.measurement in NO_STATIC_LEVEL and bad:
+            raise ValueError(
+                f"methods {bad} cannot run with measurement {self.measurement}: rls and "
+                "augmented need a tower channel with a static level (TTDspFA, TwrBsMyt) to "
+                "hold the mean thrust, an accelerometer sees only its fluctuations; with "
+                f"{self.measurement} use methods: [fused] (and fused-ekf, rotor-ekf)")
+        return self
 
     @field_validator("turbulence_intensities")
     @classmethod
@@ -177,7 +251,9 @@ def _format_errors(exc: ValidationError, source: str) -> str:
         elif e["type"] == "missing":
             lines.append(f"missing required key {loc!r}")
         else:
-            lines.append(f"{loc}: {e['msg']}")
+            msg = e["msg"].removeprefix("Value error, ")
+            # a check across keys (methods x measurement) names its keys itself
+            lines.append(msg if not e["loc"] else f"{loc}: {msg}")
     return f"{source}: invalid campaign: " + "; ".join(lines)
 
 
@@ -238,6 +314,7 @@ def load_campaign(source: str | Path | dict[str, Any]) -> CampaignConfig:
         turbine = load_turbine(cfg.turbine)
     except ValueError as exc:
         raise ConfigurationError(f"{where}: turbine: {exc}") from None
+    cfg = _with_grid_width(cfg, turbine, where)
     c = turbine.controller
     for u in cfg.wind_speeds:
         if not c.cut_in_wind_speed <= u <= c.cut_out_wind_speed:
@@ -247,3 +324,34 @@ def load_campaign(source: str | Path | dict[str, Any]) -> CampaignConfig:
                 f"{c.cut_out_wind_speed:g} m/s)"
             )
     return cfg
+
+
+def _with_grid_width(cfg: CampaignConfig, turbine: Any, where: str = "campaign"
+                     ) -> CampaignConfig:
+    """`cfg` with its turbulence grid sized to the rotor, or its given size checked.
+
+    The wind field must cover the rotor disk (the simulator refuses it otherwise, after
+    the identification has been simulated) and must not reach the ground.
+    """
+    radius, hub = float(turbine.rotor.tip_radius), float(turbine.rotor.hub_height)
+    if cfg.grid_width is None:
+        return cfg.model_copy(update={"grid_width": rotor_grid_width(radius)})
+    if cfg.grid_width < 2 * radius:
+        raise ConfigurationError(
+            f"{where}: grid_width {cfg.grid_width:g} m does not cover the rotor of "
+            f"{turbine.name} (diameter {2 * radius:g} m); use at least {2 * radius:g} m, "
+            f"or leave grid_width out for {rotor_grid_width(radius):g} m")
+    if cfg.grid_width >= 2 * hub:
+        raise ConfigurationError(
+            f"{where}: grid_width {cfg.grid_width:g} m around the hub at {hub:g} m reaches "
+            f"below ground; use less than {2 * hub:g} m")
+    return cfg
+
+
+def resolve_grid_width(cfg: CampaignConfig) -> CampaignConfig:
+    """`cfg` with ``grid_width`` set (for a config built without :func:`load_campaign`)."""
+    if cfg.grid_width is not None:
+        return cfg
+    from towerwind.turbine import load_turbine
+
+    return _with_grid_width(cfg, load_turbine(cfg.turbine))

@@ -17,7 +17,8 @@ import pandas as pd
 
 from towerwind.exceptions import InputDataError
 
-__all__ = ["aggregate", "campaign_report", "plot_metric_vs_wind_speed"]
+__all__ = ["aggregate", "campaign_report", "consistency_problems",
+           "plot_metric_vs_wind_speed"]
 
 METRICS = {
     "wind_rmse_mps": "wind RMSE (m/s)",
@@ -34,7 +35,58 @@ def _load(directory: Path) -> tuple[pd.DataFrame, dict]:
     if not table.is_file() or not status.is_file():
         raise InputDataError(f"{directory}: not a campaign output directory (results.parquet "
                              "and status.json missing); run `towerwind campaign run` first")
-    return pd.read_parquet(table), json.loads(status.read_text())
+    table, status = pd.read_parquet(table), json.loads(status.read_text())
+    problems = consistency_problems(directory, table, status)
+    if problems:
+        # whatever status.json says: these results are not this campaign's, or not all
+        status = {**status, "complete": False, "problems": problems}
+    return table, status
+
+
+def consistency_problems(directory: Path, table: pd.DataFrame, status: dict) -> list[str]:
+    """Why the folder's status and table may not describe its ``campaign.json`` (or [])."""
+    cfg_path = directory / "campaign.json"
+    if not cfg_path.is_file():
+        return ["campaign.json is missing: the results cannot be checked against a "
+                "configuration"] if status.get("complete") else []
+    cfg = json.loads(cfg_path.read_text())
+    problems = []
+    if "config_hash" in status:
+        from towerwind.campaign.runner import config_hash
+
+        if status["config_hash"] != config_hash(cfg):
+            problems.append("status.json was written for another configuration than "
+                            "campaign.json (a re-run with a changed configuration did not "
+                            "finish); run `towerwind campaign run` again")
+    return problems + _table_problems(table, cfg, status)
+
+
+def _table_problems(table: pd.DataFrame, cfg: dict, status: dict) -> list[str]:
+    """Rows of another configuration, or too few rows, for a complete campaign.
+
+    Also catches folders written before status.json carried the configuration's hash.
+    """
+    if not status.get("complete"):
+        return []
+    if table.empty:
+        return ["results.parquet is empty"]
+    problems = []
+    for col, want in (("measurement", cfg.get("measurement")),
+                      ("duration_s", cfg.get("duration"))):
+        if want is not None and col in table:
+            other = sorted({v for v in table[col].dropna().unique() if v != want})
+            if other:
+                problems.append(f"results.parquet has {col} {other}, campaign.json "
+                                f"{want!r}")
+    n_cases = (len(cfg.get("openfast_files") or [])
+               or len(cfg.get("wind_speeds", [])) * len(cfg.get("turbulence_intensities", []))
+               * len(cfg.get("seeds", [])))
+    case_cols = [c for c in ("wind_speed", "turbulence_intensity", "seed", "openfast_file")
+                 if c in table]
+    found = len(table[case_cols].drop_duplicates()) if case_cols else 0
+    if n_cases and found != n_cases:
+        problems.append(f"results.parquet has {found} cases, campaign.json {n_cases}")
+    return problems
 
 
 def aggregate(table: pd.DataFrame) -> pd.DataFrame:
@@ -87,6 +139,9 @@ def _thesis_rows(table: pd.DataFrame) -> list[dict]:
         row = {"test": name, "wind_speed": u, "turbulence_intensity": ti,
                "thesis_thrust_error_percent": thesis_err}
         for method in ("rls", "fused", "fused-dyn", "fused-ekf", "augmented"):
+            if "thrust_mean_abs_error_percent" not in d:  # e.g. wind-only rows
+                row[f"{method}_thrust_error_percent"] = None
+                continue
             dm = d[d["method"] == method]["thrust_mean_abs_error_percent"].dropna()
             row[f"{method}_thrust_error_percent"] = float(dm.mean()) if len(dm) else None
         row["cases"] = int(d["seed"].nunique()) if len(d) else 0
@@ -126,6 +181,8 @@ def campaign_report(directory: str | Path, out: str | Path | None = None) -> Pat
     state = "complete" if status.get("complete") else "INCOMPLETE (partial results)"
     sec.add_paragraph(f"{state}: {status.get('done')} of {status.get('total')} cases done, "
                       f"{status.get('failed')} failed.")
+    for problem in status.get("problems", []):
+        sec.add_paragraph(f"Not this campaign's complete results: {problem}.")
     if status.get("errors"):
         sec.add_table([{"case": k, "error": v} for k, v in status["errors"].items()],
                       caption="Failed cases")

@@ -8,7 +8,8 @@ Layout of the output directory::
     DIR/cases/<hash>.error.json  a failed case: its parameters and the error
     DIR/cases/<hash>.nc        the case's record + estimates (save_netcdf: true)
     DIR/results.parquet        one row per case and method (finished cases only)
-    DIR/status.json            {"complete": bool, "done": n, "failed": n, ...}
+    DIR/status.json            {"complete": bool, "done": n, "failed": n, "state": ...,
+                               "config_hash": hash of campaign.json, ...}
 
 A case's hash covers everything that determines its result (case parameters, the
 settings that affect it, the tower model, the turbine file and the towerwind
@@ -30,14 +31,19 @@ from typing import Any
 import pandas as pd
 
 from towerwind._cache import atomic_write_bytes, atomic_write_text, content_hash
-from towerwind.campaign.config import CampaignConfig, CaseSpec, load_campaign
+from towerwind.campaign.config import (
+    CampaignConfig,
+    CaseSpec,
+    load_campaign,
+    resolve_grid_width,
+)
 from towerwind.exceptions import ConfigurationError
 
-__all__ = ["CampaignResult", "case_key", "run_campaign"]
+__all__ = ["CampaignResult", "case_key", "config_hash", "run_campaign"]
 
 # settings that change a case's result (``save_netcdf`` and scheduling do not)
 _RESULT_KEYS = ("turbine", "duration", "methods", "measurement", "spinup", "dt",
-                "shear_exponent", "grid_points", "noise")
+                "shear_exponent", "grid_points", "grid_width", "noise")
 
 
 @dataclass
@@ -52,6 +58,8 @@ class CampaignResult:
     errors: dict[str, str] = field(default_factory=dict)
     seconds: float = 0.0
     out_dir: Path | None = None
+    #: top-level keys in which this run's configuration differs from the folder's previous
+    changed: list[str] = field(default_factory=list)
 
     @property
     def complete(self) -> bool:
@@ -83,6 +91,67 @@ def case_key(spec: CaseSpec, cfg: CampaignConfig, model_hash: str) -> str:
         extra["file_digest"] = file_digest(spec.openfast_file)
     return content_hash({"case": spec.model_dump(mode="json"), "settings": settings,
                          "model": model_hash, "version": _version(), **extra})
+
+
+def config_hash(cfg_json: dict[str, Any]) -> str:
+    """Hash of a campaign configuration as written to ``campaign.json``."""
+    return content_hash(cfg_json)
+
+
+def _changed_keys(previous: Path, cfg_json: dict[str, Any]) -> list[str]:
+    """Top-level keys in which `cfg_json` differs from the campaign.json at `previous`."""
+    if not previous.is_file():
+        return []
+    try:
+        old = json.loads(previous.read_text())
+    except ValueError:
+        return ["campaign.json (unreadable)"]
+    keys = sorted(set(old) | set(cfg_json))
+    return [k for k in keys if old.get(k) != cfg_json.get(k)]
+
+
+def _write_status(out: Path, cfg_json: dict[str, Any], **status: Any) -> None:
+    # the hash ties status.json (and results.parquet) to the campaign.json they describe
+    status = {"complete": False, "config_hash": config_hash(cfg_json), **status}
+    atomic_write_text(out / "status.json", json.dumps(status, indent=2))
+
+
+def _write_table(out: Path, table: pd.DataFrame) -> None:
+    buf = table.to_parquet(index=False) if len(table) else pd.DataFrame().to_parquet()
+    atomic_write_bytes(out / "results.parquet", buf)
+
+
+def _begin(out: Path, cfg_json: dict[str, Any], total: int) -> list[str]:
+    """Claim the folder for this configuration before any work.
+
+    A re-run with a changed configuration recomputes what changed (finished cases are
+    kept by their content hash), but until it ends, the folder's status and table must
+    not describe the previous configuration: they are reset here, so that a run that
+    fails or is interrupted leaves an incomplete campaign, never a stale complete one.
+    """
+    changed = _changed_keys(out / "campaign.json", cfg_json)
+    if changed:
+        # rows of another configuration; this one's are rebuilt from cases/ at the end
+        _write_table(out, pd.DataFrame())
+    atomic_write_text(out / "campaign.json", json.dumps(cfg_json, indent=2))
+    _write_status(out, cfg_json, state="running", total=total, done=0, failed=0,
+                  errors={}, changed_since_previous=changed)
+    return changed
+
+
+def _prepare(cfg: CampaignConfig, out: Path, cfg_json: dict[str, Any], total: int,
+             progress: bool) -> Path:
+    """The campaign's tower model; a failure is recorded in status.json and re-raised."""
+    from towerwind.campaign.cases import prepare_model
+
+    try:
+        return prepare_model(cfg, out / "model", progress=progress)
+    except Exception as exc:
+        # no case of this configuration can run without the model
+        _write_table(out, pd.DataFrame())
+        _write_status(out, cfg_json, state="failed", total=total, done=0, failed=total,
+                      errors={"tower model": f"{type(exc).__name__}: {exc}"})
+        raise
 
 
 def _rows_from_file(p: Path) -> list[dict[str, Any]]:
@@ -127,22 +196,28 @@ def run_campaign(
                                  "not both")
     if workers is not None and workers < 0:
         raise ConfigurationError(f"workers must be >= 0, got {workers}")
+    cfg = resolve_grid_width(cfg)
     out = Path(out_dir)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     cfg_json = cfg.model_dump(mode="json")
-    atomic_write_text(out / "campaign.json", json.dumps(cfg_json, indent=2))
+    specs = cfg.cases()
+    changed = _begin(out, cfg_json, len(specs))
+    if changed and progress:
+        from rich import print as rprint
+
+        rprint(f"note: {out} held a campaign with other {', '.join(changed)}; its status "
+               "is reset and changed cases are recomputed")
     if case_runner is None:
-        from towerwind.campaign.cases import prepare_model, run_case
+        from towerwind.campaign.cases import run_case
 
         case_runner = run_case
-        model_path = prepare_model(cfg, out / "model", progress=progress)
+        model_path = _prepare(cfg, out, cfg_json, len(specs), progress)
     else:
         model_path = None
     from towerwind._cache import file_digest
 
     model_hash = file_digest(model_path) if model_path else "none"
 
-    specs = cfg.cases()
     keys = [case_key(s, cfg, model_hash) for s in specs]
     if len(set(keys)) != len(keys):
         raise ConfigurationError("the case matrix has duplicate cases (repeated values in "
@@ -189,12 +264,11 @@ def run_campaign(
     failed = len(specs) - done
     result = CampaignResult(table=table, done=done - skipped, failed=failed, skipped=skipped,
                             total=len(specs), errors=errors,
-                            seconds=time.perf_counter() - t0, out_dir=out)
-    buf = table.to_parquet(index=False) if len(table) else pd.DataFrame().to_parquet()
-    atomic_write_bytes(out / "results.parquet", buf)
-    status = {"complete": result.complete, "total": len(specs), "done": done,
-              "failed": failed, "errors": errors, "seconds": result.seconds}
-    atomic_write_text(out / "status.json", json.dumps(status, indent=2))
+                            seconds=time.perf_counter() - t0, out_dir=out, changed=changed)
+    _write_table(out, table)
+    _write_status(out, cfg_json, complete=result.complete, state="finished",
+                  total=len(specs), done=done, failed=failed, errors=errors,
+                  seconds=result.seconds, changed_since_previous=changed)
     return result
 
 

@@ -23,8 +23,10 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Run every case (simulate → estimate → evaluate) and write results.parquet."""
         from towerwind.campaign import load_campaign, run_campaign
+        from towerwind.cli._common import prepare_output
 
         cfg = load_campaign(campaign)  # validated before anything is scheduled
+        prepare_output(out, directory=True, option="--out")
         res = run_campaign(cfg, out, scheduler=scheduler, workers=workers, progress=not quiet)
         state = "complete" if res.complete else "INCOMPLETE"
         typer.echo(f"{state}: {res.done} done, {res.skipped} reused, {res.failed} failed of "
@@ -40,9 +42,21 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(None, "--out", help="report directory (default DIR/report)"),
     ) -> None:
         """Aggregate a campaign: error vs wind speed and TI per method, thesis comparison."""
-        from towerwind.campaign.report import campaign_report
+        import json
 
+        from towerwind.campaign.report import campaign_report
+        from towerwind.cli._common import prepare_output
+
+        if out is not None:
+            prepare_output(out, directory=True, option="--out")
         path = campaign_report(directory, out)
+        status = json.loads((path.parent / "summary.json").read_text()).get("status", {})
+        if not status.get("complete"):
+            # the report is still written (partial results), but say so where it is run
+            typer.echo(f"INCOMPLETE: {status.get('done')} of {status.get('total')} cases done",
+                       err=True)
+            for problem in status.get("problems", []):
+                typer.echo(f"  {problem}", err=True)
         typer.echo(f"wrote {path}")
 
     app.add_typer(sub, name="campaign")

@@ -1,0 +1,117 @@
+"""Campaign folder state: a re-run with another configuration never leaves a stale
+"complete"; the campaign's tower model file carries its calibration."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from towerwind.campaign import cases as campaign_cases
+from towerwind.campaign import load_campaign, run_campaign
+from towerwind.campaign.report import campaign_report
+from towerwind.exceptions import ConfigurationError, ModelError
+
+CAMPAIGN = {"turbine": "windpact-1.5mw", "duration": 20.0, "wind_speeds": [14.0, 18.0],
+            "seeds": [1], "methods": ["fused"]}
+
+
+def fake_case(spec, cfg, model, *, nc_dir=None, key=None):
+    return [{**spec, "measurement": cfg["measurement"], "duration_s": cfg["duration"],
+             "method": "fused", "wind_rmse_mps": 0.5}]
+
+
+def _status(out: Path) -> dict:
+    return json.loads((out / "status.json").read_text())
+
+
+def _report_status(out: Path) -> dict:
+    campaign_report(out)
+    return json.loads((out / "report" / "summary.json").read_text())["status"]
+
+
+def test_failed_rerun_with_other_config_is_not_reported_complete(tmp_path, monkeypatch):
+    out = tmp_path / "camp"
+    first = run_campaign(CAMPAIGN, out, workers=0, progress=False, case_runner=fake_case)
+    assert first.complete and _status(out)["complete"]
+    assert _report_status(out)["complete"]
+
+    def broken(*args, **kwargs):
+        raise ModelError("the tower model is unstable (spectral radius of A 1.000462 >= 1)")
+
+    monkeypatch.setattr(campaign_cases, "prepare_model", broken)
+    with pytest.raises(ModelError, match="unstable"):
+        run_campaign({**CAMPAIGN, "measurement": "YawBrTAxp"}, out, workers=0, progress=False)
+    status = _status(out)
+    assert not status["complete"] and status["state"] == "failed"
+    assert "unstable" in status["errors"]["tower model"]
+    assert json.loads((out / "campaign.json").read_text())["measurement"] == "YawBrTAxp"
+    assert pd.read_parquet(out / "results.parquet").empty  # no TTDspFA rows left behind
+    assert not _report_status(out)["complete"]
+
+
+def test_rerun_with_other_config_names_the_change(tmp_path):
+    out = tmp_path / "camp"
+    run_campaign(CAMPAIGN, out, workers=0, progress=False, case_runner=fake_case)
+    res = run_campaign({**CAMPAIGN, "seeds": [1, 2]}, out, workers=0, progress=False,
+                       case_runner=fake_case)
+    assert res.changed == ["seeds"] and res.skipped == 2 and res.done == 2 and res.complete
+    status = _status(out)
+    assert status["complete"] and status["changed_since_previous"] == ["seeds"]
+    assert _report_status(out)["complete"]
+
+
+def test_report_checks_results_against_config(tmp_path):
+    """A folder written before status.json carried the config hash (acceptance camp/out1)."""
+    out = tmp_path / "camp"
+    run_campaign(CAMPAIGN, out, workers=0, progress=False, case_runner=fake_case)
+    status = _status(out)
+    del status["config_hash"]
+    (out / "status.json").write_text(json.dumps(status))
+    cfg = json.loads((out / "campaign.json").read_text())
+    (out / "campaign.json").write_text(json.dumps({**cfg, "measurement": "YawBrTAxp"}))
+    report = _report_status(out)
+    assert not report["complete"]
+    assert "measurement ['TTDspFA'], campaign.json 'YawBrTAxp'" in report["problems"][0]
+    assert "INCOMPLETE" in (out / "report" / "report.html").read_text()
+
+
+def test_report_refuses_hash_mismatch(tmp_path):
+    out = tmp_path / "camp"
+    run_campaign(CAMPAIGN, out, workers=0, progress=False, case_runner=fake_case)
+    cfg = json.loads((out / "campaign.json").read_text())
+    (out / "campaign.json").write_text(json.dumps({**cfg, "spinup": 10.0}))
+    report = _report_status(out)
+    assert not report["complete"]
+    assert any("another configuration" in p for p in report["problems"])
+
+
+def test_old_folder_calibration_beside_the_model_still_read(tmp_path):
+    model = tmp_path / "tower-abc.json"
+    model.write_text(json.dumps({"meta": {}}))
+    (tmp_path / "tower-abc.calibration.json").write_text(json.dumps({"thrust_scale": 1.1}))
+    assert campaign_cases._is_prepared(model)
+    assert campaign_cases.load_calibration(model, "windpact-1.5mw") == {"thrust_scale": 1.1}
+
+
+def test_model_without_calibration_is_prepared_again(tmp_path):
+    model = tmp_path / "tower-abc.json"
+    model.write_text(json.dumps({"meta": {}}))
+    assert not campaign_cases._is_prepared(model)
+
+
+def test_out_that_is_a_file_is_refused(tmp_path):
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(json.dumps(CAMPAIGN))
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    res = CliRunner().invoke(app, ["campaign", "run", str(cfg), "--out", str(blocker / "o")])
+    assert res.exit_code != 0 and isinstance(res.exception, ConfigurationError)
+    assert "--out" in str(res.exception) and "is a file" in str(res.exception)
+    assert load_campaign(cfg).methods == ["fused"]
