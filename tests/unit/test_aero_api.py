@@ -276,7 +276,8 @@ def test_cli_point_json():
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     assert set(d) == {"thrust_N", "torque_Nm", "power_W", "CT", "CP", "CQ", "tsr", "converged",
-                      "polars"}
+                      "plausible", "warnings", "polars"}
+    assert d["plausible"] is True and d["warnings"] == []
     ds = rotor_loads("windpact-1.5mw", 18.0, 20.46, 10.0)
     assert d["thrust_N"] == pytest.approx(float(ds.thrust)) and d["converged"] is True
     assert d["polars"].startswith("static tables; UA steady state for s818_2703")

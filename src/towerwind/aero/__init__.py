@@ -2,7 +2,8 @@
 
 Public API: :func:`rotor_loads`, :func:`coefficient_surface`,
 :func:`thrust_coefficient`, :func:`power_coefficient`, :func:`torque_coefficient`,
-:func:`element_loads`, the ROSCO writer/reader and the plots; for hot paths
+:func:`element_loads`, :func:`operating_point_warnings`, the ROSCO writer/reader
+and the plots; for hot paths
 :func:`pack_rotor` + :func:`solve_bem`, and the numba per-element kernel
 :func:`towerwind.aero._kernels.element_loads` for time-domain simulators.
 
@@ -14,6 +15,7 @@ True
 
 from __future__ import annotations
 
+from towerwind.aero._plausibility import operating_point_warnings
 from towerwind.aero.bem import (
     AERO_OPTION_KEYS,
     POLAR_OPTION_KEYS,
@@ -47,6 +49,7 @@ __all__ = [
     "coefficient_surface",
     "effective_airfoils",
     "element_loads",
+    "operating_point_warnings",
     "pack_rotor",
     "plot_coefficient_contours",
     "plot_tsr_slices",

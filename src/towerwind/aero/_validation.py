@@ -57,6 +57,46 @@ def as_vector(value: Any, name: str, **kw: Any) -> np.ndarray:
     return a
 
 
+#: Largest |pitch| (deg) the BEM accepts. The pitch only enters through the angle of
+#: attack, which the polar lookup wraps to [-180, 180) deg, so 400 deg would silently act
+#: as 40 deg; real pitch systems travel from a few degrees towards stall (< 0) to feather
+#: (~90 deg), so anything beyond +-95 deg is a unit or typing mistake, not a state.
+PITCH_LIMIT_DEG = 95.0
+
+
+def check_pitch_range(pitch_deg: np.ndarray, name: str = "pitch_deg") -> np.ndarray:
+    """Refuse pitch angles outside +-:data:`PITCH_LIMIT_DEG` (deg), naming the value."""
+    a = np.asarray(pitch_deg, dtype=np.float64)
+    bad = np.abs(a) > PITCH_LIMIT_DEG
+    if np.any(bad):
+        raise InputDataError(
+            f"{name} must be within +-{PITCH_LIMIT_DEG:g} deg (fine pitch to feather; the BEM "
+            f"would wrap larger angles modulo 360 deg), got {name}{_first_bad(a, bad)} deg"
+        )
+    return a
+
+
+def as_grid(value: Any, name: str, **kw: Any) -> np.ndarray:
+    """A grid axis: 1-D, finite, each value once, returned sorted ascending.
+
+    Tables indexed by the axis (xarray selection, ROSCO's performance file) need
+    unique increasing coordinates; the order a user types the values in carries no
+    meaning, so it is sorted rather than refused.
+
+    Raises
+    ------
+    InputDataError
+        As :func:`as_vector`, or a value given twice (naming it).
+    """
+    a = np.sort(as_vector(value, name, **kw))
+    dup = np.flatnonzero(np.diff(a) == 0.0)
+    if dup.size:
+        u = f" {kw['unit']}" if kw.get("unit") else ""
+        raise InputDataError(f"{name} has the value {a[dup[0]]:g}{u} more than once; "
+                             "each grid value must appear once")
+    return a
+
+
 def optional_density(value: Any, default: float) -> float:
     """``air_density`` override (kg/m^3) or the turbine's value."""
     if value is None:

@@ -25,7 +25,7 @@ import numpy as np
 import xarray as xr
 
 from towerwind.aero import _kernels as K
-from towerwind.aero._validation import as_float_array, optional_density
+from towerwind.aero._validation import as_float_array, check_pitch_range, optional_density
 from towerwind.exceptions import ConfigurationError, ConvergenceError, InputDataError
 from towerwind.turbine import Turbine, load_turbine
 
@@ -509,9 +509,16 @@ def rotor_loads(turbine: Turbine | str, wind_speed: Any, rotor_speed_rpm: Any, p
     Raises
     ------
     InputDataError
-        Non-finite or negative inputs (the message names the argument).
+        Non-finite or negative inputs, or a pitch outside +-95 deg
+        (:data:`~towerwind.aero._validation.PITCH_LIMIT_DEG`; the message names the
+        argument).
     ConfigurationError
         Invalid ``turbine.aero_options``.
+
+    Notes
+    -----
+    A converged point is not necessarily a physical one (e.g. a rotor speed far
+    beyond its design): see :func:`towerwind.aero.operating_point_warnings`.
 
     Examples
     --------
@@ -527,6 +534,7 @@ def rotor_loads(turbine: Turbine | str, wind_speed: Any, rotor_speed_rpm: Any, p
         {"wind_speed": "m/s", "rotor_speed_rpm": "rpm", "pitch_deg": "deg"},
         {"wind_speed": (0.0, True), "rotor_speed_rpm": (0.0, False), "pitch_deg": (None, False)},
     )
+    check_pitch_range(arrays["pitch_deg"])
     u = arrays["wind_speed"]
     omega = arrays["rotor_speed_rpm"] * (np.pi / 30.0)
     pitch = np.radians(arrays["pitch_deg"])
@@ -616,13 +624,14 @@ def element_loads(turbine: Turbine | str, vx: Any, vt: Any, pitch_deg: Any, *,
     Raises
     ------
     InputDataError
-        Non-finite inputs or inputs that do not broadcast to (..., n_elements).
+        Non-finite inputs, a pitch outside +-95 deg, or inputs that do not broadcast
+        to (..., n_elements).
     """
     t = _turbine(turbine)
     packed = pack_rotor(t, air_density=air_density)
     ne = packed.r.size
     vals = {"vx": as_float_array(vx, "vx", unit="m/s"), "vt": as_float_array(vt, "vt", unit="m/s"),
-            "pitch_deg": as_float_array(pitch_deg, "pitch_deg", unit="deg")}
+            "pitch_deg": check_pitch_range(as_float_array(pitch_deg, "pitch_deg", unit="deg"))}
     try:
         shape = np.broadcast_shapes(*(a.shape for a in vals.values()), (ne,))
     except ValueError as exc:

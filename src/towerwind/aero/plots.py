@@ -10,6 +10,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from towerwind.aero.surfaces import _check_surface
+from towerwind.exceptions import InputDataError
 
 __all__ = ["plot_coefficient_contours", "plot_tsr_slices"]
 
@@ -20,6 +21,14 @@ def _save(fig: Figure, path: str | Path | None) -> Figure:
         p.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(p, dpi=120)
     return fig
+
+
+def _need_values(s: xr.Dataset, dims: tuple[str, ...], plot: str) -> None:
+    """Refuse a surface too small for ``plot`` before matplotlib fails obscurely."""
+    for dim in dims:
+        if s[dim].size < 2:
+            raise InputDataError(f"{plot} needs at least 2 {dim} values, the surface has "
+                                 f"{s[dim].size}")
 
 
 def plot_coefficient_contours(surface: xr.Dataset, *, path: str | Path | None = None,
@@ -41,8 +50,14 @@ def plot_coefficient_contours(surface: xr.Dataset, *, path: str | Path | None = 
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    InputDataError
+        Fewer than 2 TSR or pitch values (no area to contour).
     """
     s = _check_surface(surface)
+    _need_values(s, ("tsr", "pitch"), "a contour plot")
     lam = s.tsr.values
     beta = s.pitch.values
     fig = Figure(figsize=(11, 4.5), layout="constrained")
@@ -85,12 +100,21 @@ def plot_tsr_slices(surface: xr.Dataset, pitch_deg: Sequence[float] = (0.0, 5.0,
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    InputDataError
+        Fewer than 2 TSR values (no curve to draw).
     """
     s = _check_surface(surface)
+    _need_values(s, ("tsr",), "a TSR-slice plot")
     fig = Figure(figsize=(11, 4.5), layout="constrained")
     axes = fig.subplots(1, 2, sharex=True)
-    for b in pitch_deg:
-        sl = s.sel(pitch=float(b), method="nearest")
+    # several requested angles can share the nearest grid pitch: draw each curve once
+    shown = dict.fromkeys(float(s.pitch.sel(pitch=float(b), method="nearest"))
+                          for b in pitch_deg)
+    for b in shown:
+        sl = s.sel(pitch=b)
         lab = f"$\\beta$ = {float(sl.pitch):.1f}°"
         axes[0].plot(s.tsr.values, sl.CP.values, label=lab)
         axes[1].plot(s.tsr.values, sl.CT.values, label=lab)

@@ -9,15 +9,16 @@ with :func:`write_rosco_cp_ct_cq`.
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from towerwind.aero._validation import as_vector
+from towerwind.aero._validation import as_grid, check_pitch_range
 from towerwind.aero.bem import _default_wind_speed, _turbine, rotor_loads
-from towerwind.exceptions import ConvergenceError, InputDataError
+from towerwind.exceptions import ConvergenceError, InputDataError, PlausibilityWarning
 from towerwind.turbine import Turbine
 
 __all__ = ["coefficient_surface", "read_rosco_cp_ct_cq", "write_rosco_cp_ct_cq"]
@@ -33,9 +34,11 @@ def coefficient_surface(turbine: Turbine | str, tsr: Any, pitch_deg: Any, *,
     ----------
     turbine : Turbine or str
     tsr : array_like (-), shape (n_tsr,)
-        Tip-speed ratios Omega R / U, >= 0.
+        Tip-speed ratios Omega R / U, >= 0, each value once, in any order (the
+        surface's ``tsr`` coordinate is sorted ascending).
     pitch_deg : array_like (deg), shape (n_pitch,)
-        Collective pitch angles.
+        Collective pitch angles within +-95 deg, each value once, in any order
+        (sorted ascending like ``tsr``).
     air_density : float (kg/m^3), optional
         Overrides ``turbine.air_density`` (coefficients do not depend on it).
     wind_speed : float (m/s), optional
@@ -59,7 +62,8 @@ def coefficient_surface(turbine: Turbine | str, tsr: Any, pitch_deg: Any, *,
     Raises
     ------
     InputDataError
-        Non-finite, negative or non-1-D ``tsr``; non-finite ``pitch_deg``.
+        Non-finite, negative or non-1-D ``tsr``; non-finite ``pitch_deg`` or outside
+        +-95 deg; a value repeated in either.
 
     Examples
     --------
@@ -70,8 +74,8 @@ def coefficient_surface(turbine: Turbine | str, tsr: Any, pitch_deg: Any, *,
     (('tsr', 'pitch'), True)
     """
     t = _turbine(turbine)
-    lam = as_vector(tsr, "tsr", minimum=0.0)
-    beta = as_vector(pitch_deg, "pitch_deg", unit="deg")
+    lam = as_grid(tsr, "tsr", minimum=0.0)
+    beta = check_pitch_range(as_grid(pitch_deg, "pitch_deg", unit="deg"))
     u = _default_wind_speed(t, wind_speed)
     L, Bt = np.meshgrid(lam, beta, indexing="ij")
     rpm = L * (u / t.rotor.tip_radius) * (30.0 / np.pi)
@@ -104,6 +108,28 @@ def _check_surface(surface: Any) -> xr.Dataset:
     return surface
 
 
+#: Values per axis the ROSCO toolbox's bicubic spline fit needs.
+_ROSCO_SPLINE_MIN = 4
+
+
+def _rosco_ready(s: xr.Dataset) -> xr.Dataset:
+    """``s`` sorted by TSR and pitch, after checking both axes can be interpolated."""
+    for dim in ("tsr", "pitch"):
+        v = np.asarray(s[dim].values, dtype=float)
+        if v.size < 2:
+            raise InputDataError(
+                f"surface has {v.size} {dim} value(s): a ROSCO performance table needs at "
+                "least 2 per axis (ROSCO interpolates in TSR and pitch)")
+        if np.unique(v).size != v.size:
+            raise InputDataError(f"surface has repeated {dim} values: a ROSCO performance "
+                                 "table needs each value once")
+        if v.size < _ROSCO_SPLINE_MIN:
+            warnings.warn(f"surface has only {v.size} {dim} values: the ROSCO toolbox's "
+                          f"spline fit (RotorPerformance) needs at least {_ROSCO_SPLINE_MIN}",
+                          PlausibilityWarning, stacklevel=3)
+    return s.sortby(["tsr", "pitch"])
+
+
 def write_rosco_cp_ct_cq(surface: xr.Dataset, path: str | Path, *,
                          allow_unconverged: bool = False) -> Path:
     """Write a surface as ROSCO's rotor-performance file (``Cp_Ct_Cq.txt``).
@@ -129,14 +155,22 @@ def write_rosco_cp_ct_cq(surface: xr.Dataset, path: str | Path, *,
     -------
     pathlib.Path
 
+    Notes
+    -----
+    ROSCO interpolates in both axes, which must increase strictly: the rows and
+    columns are written sorted by TSR and pitch, whatever order ``surface`` has. The
+    ROSCO toolbox (``RotorPerformance``) fits bicubic splines and needs at least 4
+    values per axis; fewer give a :class:`~towerwind.exceptions.PlausibilityWarning`.
+
     Raises
     ------
     InputDataError
-        Not a coefficient surface.
+        Not a coefficient surface, a repeated TSR or pitch value, or fewer than 2
+        values on an axis.
     ConvergenceError
         Some points did not converge and ``allow_unconverged`` is False.
     """
-    s = _check_surface(surface)
+    s = _rosco_ready(_check_surface(surface))
     if "converged" in s and not allow_unconverged and not bool(s.converged.all()):
         bad = int(np.count_nonzero(~s.converged.values))
         raise ConvergenceError(f"surface: {bad} of {s.converged.size} points did not converge; "

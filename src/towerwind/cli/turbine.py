@@ -17,8 +17,35 @@ def _load(turbine: str, controller: str | None):
         return load_turbine(turbine)
     ctrl = load_turbine(controller).controller
     if Path(turbine).suffix.lower() == ".fst":
-        return load_turbine(turbine, controller=ctrl)
-    return load_turbine(turbine).replace(controller=ctrl)
+        t = load_turbine(turbine, controller=ctrl)
+    else:
+        t = load_turbine(turbine).replace(controller=ctrl)
+    _warn_if_misfit(t, controller)
+    return t
+
+
+def _warn_if_misfit(t, controller: str) -> None:
+    """A borrowed controller is not checked against the rotor anywhere else: say when it
+    cannot belong to it (a warning, as the user may know better, e.g. a scaled rotor)."""
+    import warnings
+
+    from towerwind.exceptions import PlausibilityWarning
+    from towerwind.turbine.checks import controller_mismatch
+
+    for msg in controller_mismatch(t):
+        warnings.warn(f"controller from {controller} may not fit this rotor: {msg}",
+                      PlausibilityWarning, stacklevel=2)
+
+
+def _check_yaml_out(out: Path) -> Path:
+    """Only .yaml/.yml: load_turbine picks the reader by suffix and reads no other."""
+    from towerwind.cli._common import prepare_output
+    from towerwind.exceptions import ConfigurationError
+
+    if out.suffix.lower() not in (".yaml", ".yml"):
+        raise ConfigurationError(f"--out {out}: the turbine is written as YAML; give a "
+                                 f".yaml or .yml file name (got {out.suffix or 'no suffix'!r})")
+    return prepare_output(out, option="--out")
 
 
 def register(app: typer.Typer) -> None:
@@ -54,16 +81,21 @@ def register(app: typer.Typer) -> None:
     @sub.command("export")
     def export(
         turbine: str = typer.Argument(..., help="Built-in name, .yaml or .fst"),
-        out: Path = typer.Option(..., "--out", help="YAML file to write"),
+        out: Path = typer.Option(..., "--out", help="YAML file to write (.yaml or .yml)"),
         controller: str = typer.Option(None, "--controller", help=_CONTROLLER_HELP),
     ) -> None:
         """Write a turbine as an editable YAML description (e.g. convert an OpenFAST deck)."""
         from towerwind.turbine import write_turbine_yaml
 
+        _check_yaml_out(out)
+        from towerwind.turbine.checks import controller_mismatch
+
+        t = _load(turbine, controller)
         header = f"towerwind turbine description exported from {turbine}"
         if controller is not None:
             header += f"\ncontroller section taken from {controller}: check it against the deck"
-        write_turbine_yaml(_load(turbine, controller), out, header=header)
+            header += "".join(f"\nWARNING: {m}" for m in controller_mismatch(t))
+        write_turbine_yaml(t, out, header=header)
         typer.echo(f"wrote {out}")
 
     app.add_typer(sub, name="turbine")

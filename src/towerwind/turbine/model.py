@@ -120,6 +120,33 @@ def _check_ua_constants(constants: Any, where: str) -> dict[str, float]:
     return {k: out[k] for k in UA_CONSTANT_KEYS}
 
 
+#: Above this a polar's Reynolds number is taken for one given in millions twice over
+#: (towerwind 0.1.0 exported AeroDyn decks' Re = 0.75 million as 7.5e11).
+_REYNOLDS_IMPLAUSIBLE = 1e9
+
+
+def _check_reynolds(re_: float, where: str) -> None:
+    if not np.isfinite(re_) or re_ <= 0:
+        raise TurbineError(f"{where} must be a positive number (e.g. 750000.0), got {re_:g}")
+
+
+def _warn_reynolds_scaled(airfoils: Any, src: str) -> None:
+    """One warning per rotor for Reynolds numbers scaled by 1e6 twice. Only a warning:
+    the value is a label, no result depends on it."""
+    bad = [af for af in airfoils if af.reynolds is not None
+           and af.reynolds > _REYNOLDS_IMPLAUSIBLE]
+    if not bad:
+        return
+    import warnings
+
+    from towerwind.exceptions import PlausibilityWarning
+
+    warnings.warn(f"{_where(src, 'airfoils')}: reynolds of {', '.join(af.name for af in bad)} "
+                  f"(e.g. {bad[0].reynolds:.3g}) look 10^6 too large, as in files exported by "
+                  f"towerwind 0.1.0; a label only, results are unaffected (write e.g. "
+                  f"{bad[0].reynolds / 1e6:.6g})", PlausibilityWarning, stacklevel=5)
+
+
 @dataclass(frozen=True, eq=False)
 class Airfoil(_Frozen):
     """Static airfoil polar.
@@ -191,6 +218,8 @@ class Airfoil(_Frozen):
             _set(self, "cm", cm)
         if self.unsteady is not None:
             _set(self, "unsteady", _check_ua_constants(self.unsteady, _where(src, "unsteady")))
+        if self.reynolds is not None:
+            _check_reynolds(float(self.reynolds), _where(src, "reynolds"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,6 +274,7 @@ class Rotor(_Frozen):
             raise TurbineError(f"{_where(src, 'n_blades')} must be a positive integer, "
                                f"got {self.n_blades!r}")
         _set(self, "n_blades", int(self.n_blades))
+        _warn_reynolds_scaled(self.airfoils, src)
         rh = _positive(self.hub_radius, "hub_radius", src, allow_zero=True)
         rt = _positive(self.tip_radius, "tip_radius", src)
         if rt <= rh:

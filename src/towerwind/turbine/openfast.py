@@ -180,7 +180,8 @@ def _polars(ad: dict[str, Any], names: list[str]) -> tuple[Airfoil, ...]:
                 cl=np.asarray(t["Cl"], float),
                 cd=np.asarray(t["Cd"], float),
                 cm=None if cm is None else np.asarray(cm, float),
-                reynolds=float(t.get("Re", 0.0)) * 1e6 or None,
+                # openfast_io already converts the deck's Re (millions) to a plain number
+                reynolds=float(t.get("Re", 0.0)) or None,
                 unsteady=_ua_constants(t),
                 source=f"AeroDyn airfoil {nm}",
             )

@@ -1,0 +1,88 @@
+"""Is a converged BEM point a physical one? Warnings for states far outside the model.
+
+The BEM root find converges for almost any input: 2000 rpm on a 35-m rotor gives a
+"converged" C_T of about 1000. Convergence says the equations were solved, not that
+they describe the rotor, so :func:`operating_point_warnings` flags three symptoms
+(docs/aero.md, "Plausibility of operating points").
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+#: Tip-speed ratios above this multiple of the highest one of normal operation
+#: (rated rotor speed at cut-in wind) are flagged: no controller drives a rotor there.
+TSR_FACTOR = 2.0
+
+#: Tip Mach number above which the (incompressible) airfoil tables no longer hold.
+TIP_MACH_LIMIT = 0.5
+
+#: Speed of sound (m/s) at sea level, 15 degC.
+SPEED_OF_SOUND = 340.3
+
+#: Momentum theory with Buhl's high-induction curve ends at C_T = 2 (a = 1).
+CT_LIMIT = 2.0
+
+
+def normal_tsr_limit(turbine: Any) -> float:
+    """Highest tip-speed ratio of normal operation: rated rotor speed at cut-in wind."""
+    c = turbine.controller
+    omega = c.rated_rotor_speed_rpm * np.pi / 30.0
+    return float(omega * turbine.rotor.tip_radius / c.cut_in_wind_speed)
+
+
+def _worst(values: np.ndarray, bad: np.ndarray, fmt: str) -> str:
+    """The largest flagged value as text; for many points also how many are flagged."""
+    worst = format(float(np.max(values[bad])), fmt)
+    if values.size == 1:
+        return worst
+    return f"up to {worst} ({int(np.count_nonzero(bad))} of {values.size} points)"
+
+
+def operating_point_warnings(turbine: Any, loads: xr.Dataset) -> list[str]:
+    """Reasons why converged points of :func:`~towerwind.aero.rotor_loads` are not physical.
+
+    Parameters
+    ----------
+    turbine : Turbine or str
+        The turbine ``loads`` were computed for.
+    loads : xarray.Dataset
+        From :func:`~towerwind.aero.rotor_loads` (``tsr``, ``CT``, ``rotor_speed``).
+
+    Returns
+    -------
+    list of str
+        Empty when every point is plausible; otherwise one message per symptom:
+        tip-speed ratio above :data:`TSR_FACTOR` times :func:`normal_tsr_limit`,
+        tip Mach number above :data:`TIP_MACH_LIMIT`, C_T above :data:`CT_LIMIT`.
+
+    Examples
+    --------
+    >>> from towerwind.aero import operating_point_warnings, rotor_loads
+    >>> operating_point_warnings("windpact-1.5mw", rotor_loads("windpact-1.5mw", 8.0, 20.46, 0.0))
+    []
+    """
+    from towerwind.aero.bem import _turbine
+
+    t = _turbine(turbine)
+    tsr = np.atleast_1d(np.asarray(loads["tsr"].values, dtype=float))
+    ct = np.atleast_1d(np.asarray(loads["CT"].values, dtype=float))
+    rpm = np.atleast_1d(np.asarray(loads["rotor_speed"].values, dtype=float))
+    out = []
+    limit = TSR_FACTOR * normal_tsr_limit(t)
+    if np.any(tsr > limit):
+        out.append(f"tip-speed ratio {_worst(tsr, tsr > limit, '.4g')} is more than "
+                   f"{TSR_FACTOR:g} x the highest of normal operation "
+                   f"({normal_tsr_limit(t):.3g}: rated rotor speed at cut-in wind); the rotor "
+                   "is driven far outside its design")
+    mach = rpm * (np.pi / 30.0) * t.rotor.tip_radius / SPEED_OF_SOUND
+    if np.any(mach > TIP_MACH_LIMIT):
+        out.append(f"tip Mach number {_worst(mach, mach > TIP_MACH_LIMIT, '.3g')} is above "
+                   f"{TIP_MACH_LIMIT:g}: the airfoil tables are incompressible-flow data")
+    if np.any(ct > CT_LIMIT):
+        out.append(f"C_T {_worst(ct, ct > CT_LIMIT, '.4g')} is above {CT_LIMIT:g}, beyond "
+                   "momentum theory with Buhl's high-induction correction")
+    return out
