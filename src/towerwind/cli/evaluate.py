@@ -116,8 +116,10 @@ def register(app: typer.Typer) -> None:
         n_blades: int = typer.Option(None, "--n-blades", help="Number of blades (default 3)"),
     ) -> None:
         """Compare every *_est variable with its truth; write PNGs, summary.json, report.html."""
+        from towerwind.cli._common import prepare_output
         from towerwind.evaluate import as_wind_field, evaluate_record, read_estimates
 
+        prepare_output(out, directory=True)  # fail before reading and scoring the record
         ds = read_estimates(record)
         explicit_hub = hub_height is not None
         if turbine is not None:

@@ -28,6 +28,44 @@ def _load_field(path: Path):
     raise InputDataError(f"--wind-file {path}: unsupported type {suffix!r} (.bts, .npz, .nc)")
 
 
+def check_field_hub(field, path: Path, turbine) -> None:
+    """Refuse a wind file generated for another hub height (the rule of ``evaluate``).
+
+    The simulator checks that the grid covers the rotor disc, but a field of another
+    turbine often does (a 5 MW TurbSim box around 90 m covers the WindPACT's rotor at
+    84.29 m): the hub-height wind, the shear seen by the blades and the turbulence
+    intensity would then silently be those of the other turbine's hub.
+    """
+    from towerwind.cli.evaluate import _HUB_RTOL
+    from towerwind.exceptions import InputDataError
+
+    try:
+        fh = float(field.attrs.get("hub_height"))
+    except (TypeError, ValueError):
+        return  # no hub height recorded: nothing to compare
+    zh = float(turbine.rotor.hub_height)
+    if fh == fh and abs(fh - zh) > _HUB_RTOL * max(fh, zh):
+        raise InputDataError(
+            f"--wind-file {path} was generated for hub height {fh:.4g} m, but "
+            f"{turbine.name!r} has its hub at {zh:.4g} m (more than "
+            f"{100 * _HUB_RTOL:g} % apart): is it the field of this turbine? Generate one "
+            "for this hub height (or drop --wind-file and give --wind-speed)")
+
+
+def simulated_end_note(ds, duration: float, dt: float) -> str:
+    """How the simulated span differs from ``--duration`` ('' when it does not).
+
+    The simulator runs a whole number of steps, round(duration / dt): a duration
+    that is not a multiple of dt ends at the nearest step, which the summary says.
+    """
+    t = ds["time"].values
+    end = float(t[-1] - t[0])
+    if abs(end - duration) <= 1e-9 * max(1.0, duration):
+        return ""
+    return (f" (--duration {duration:g} s is not a whole number of {dt:g}-s steps: "
+            f"simulated to t = {end:.6g} s, {t.size - 1} steps)")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("simulate")
     def simulate_cmd(
@@ -37,7 +75,9 @@ def register(app: typer.Typer) -> None:
                                          help="Mean hub-height wind speed (m/s) of a generated "
                                               "field (not with --wind-file)"),
         ti: float = typer.Option(0.16, "--ti", help="Turbulence intensity (-); 0 = steady wind"),
-        duration: float = typer.Option(600.0, "--duration", help="Simulated time (s)"),
+        duration: float = typer.Option(600.0, "--duration",
+                                       help="Simulated time (s); not a whole number of --dt "
+                                            "steps: the nearest step (the summary says)"),
         seed: int = typer.Option(1, "--seed", help="Seed of the wind field (and sensor noise)"),
         prbs_pitch: float = typer.Option(0.0, "--prbs-pitch",
                                          help="Random binary pitch perturbation amplitude (deg)"),
@@ -57,6 +97,7 @@ def register(app: typer.Typer) -> None:
         """Simulate a turbine in turbulent (or steady) wind; print a one-line summary."""
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+        from towerwind.cli._common import prepare_output
         from towerwind.exceptions import ConfigurationError
         from towerwind.io import write_record
         from towerwind.sim import PitchPerturbation, SensorConfig, simulate, steady_wind_field
@@ -64,11 +105,13 @@ def register(app: typer.Typer) -> None:
 
         if out.suffix.lower() not in (".nc", ".parquet"):
             raise ConfigurationError(f"--out {out}: use a .nc or .parquet file name")
+        prepare_output(out)  # a bad --out must fail now, not after the simulation
         t = load_turbine(turbine)
         if wind_file is not None:
             if wind_speed is not None:
                 raise ConfigurationError("give either --wind-speed or --wind-file, not both")
             field = _load_field(wind_file)
+            check_field_hub(field, wind_file, t)
         else:
             if wind_speed is None:
                 raise ConfigurationError("give --wind-speed (m/s) or --wind-file")
@@ -107,8 +150,10 @@ def register(app: typer.Typer) -> None:
                           drivetrain=drivetrain)
         write_record(ds, out)
         s = ds.sel(time=slice(min(60.0, 0.5 * duration), None))
+        span = float(ds["time"].values[-1] - ds["time"].values[0])
         typer.echo(
-            f"{t.name}: {duration:g} s in {ds.attrs['wall_s']:.1f} s wall; means: GenPwr "
+            f"{t.name}: {span:.6g} s in {ds.attrs['wall_s']:.1f} s wall"
+            f"{simulated_end_note(ds, duration, dt)}; means: GenPwr "
             f"{float(s.GenPwr.mean()):.0f} kW, BldPitch1 {float(s.BldPitch1.mean()):.2f} deg, "
             f"RotSpeed {float(s.RotSpeed.mean()):.3f} rpm, RtAeroFxh "
             f"{float(s.RtAeroFxh.mean()) / 1e3:.1f} kN, TTDspFA {float(s.TTDspFA.mean()):.4f} m "

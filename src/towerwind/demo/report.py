@@ -207,6 +207,21 @@ def _metric_rows(entries: dict[str, Any], kind: str) -> list[dict[str, Any]]:
     return rows
 
 
+#: settings that only drive the simulated records / only the OpenFAST records
+_SIMULATION_SETTINGS = ("duration", "id_duration", "spinup", "dt", "id_wind_speed",
+                        "id_turbulence_intensity", "id_seed", "prbs_amplitude_deg",
+                        "prbs_clock_s", "tests", "grid_width", "grid_points", "field_dt",
+                        "shear_exponent")
+_OPENFAST_SETTINGS = ("openfast_t_min", "openfast_t_max")
+
+
+def _settings_used(settings: dict[str, Any], mode: str | None) -> dict[str, Any]:
+    """The settings this run used: the simulated test definitions mean nothing for
+    OpenFAST records (and the OpenFAST window nothing for simulated ones)."""
+    unused = _SIMULATION_SETTINGS if mode == "openfast" else _OPENFAST_SETTINGS
+    return {k: v for k, v in settings.items() if k not in unused}
+
+
 def build_report(out: Path, results: dict[str, Any], settings, runner, *, started: float
                  ) -> dict[str, Any]:
     """Write ``summary.json`` and then ``report.html`` (atomically) into ``out``.
@@ -237,7 +252,8 @@ def build_report(out: Path, results: dict[str, Any], settings, runner, *, starte
              + ("(reduced-order simulator)" if mode == "simulated"
                 else f"(OpenFAST records in {results.get('openfast_dir')})"))
     rep = Report(title)
-    rep.add_settings({"mode": mode, "turbine": tinfo, **settings.to_dict()})
+    used_settings = _settings_used(settings.to_dict(), mode)
+    rep.add_settings({"mode": mode, "turbine": tinfo, **used_settings})
 
     # ---- overview
     sec = rep.add_section("Overview")
@@ -254,6 +270,8 @@ def build_report(out: Path, results: dict[str, Any], settings, runner, *, starte
             f"{_get(results, 'records', 'identification', 'record')}, estimation on "
             f"{', '.join(results.get('tests', {}))}. Truth: RtAeroFxh (aerodynamic thrust) and "
             "RtVAvgxh (AeroDyn's rotor-averaged relative inflow).")
+        for rec in _get(results, "openfast_records", "skipped") or []:
+            sec.add_paragraph(f"Skipped record {rec['record']}: {rec['reason']}.")
     else:
         sec.add_paragraph(
             "Records: towerwind's reduced-order closed-loop simulator (tower FA/SS modes, "
@@ -328,6 +346,8 @@ def build_report(out: Path, results: dict[str, Any], settings, runner, *, starte
         f"the BEM surface on the identification record: thrust x"
         f"{_get(ident, 'calibration', 'thrust_scale') or float('nan'):.4f}, torque x"
         f"{_get(ident, 'calibration', 'torque_scale') or float('nan'):.4f}.")
+    if ident.get("identification_fallback"):
+        sec.add_paragraph(f"Note: {ident['identification_fallback']}.")
     if ident.get("calibration_note"):
         sec.add_paragraph(f"Note: {ident['calibration_note']}")
     sec.add_table(_modal_rows(results), caption="Tower modes: identified, simulator, OpenFAST, "
@@ -403,6 +423,8 @@ def build_report(out: Path, results: dict[str, Any], settings, runner, *, starte
                  "bem_vs_record_thrust": {k: v for k, v in bem.items() if isinstance(v, dict)
                                           and k != "figures"}},
         "identification": {k: v for k, v in ident.items() if k != "figures"},
+        **({"openfast_records": results["openfast_records"]}
+           if "openfast_records" in results else {}),
         "modal": results.get("modal", {}),
         "inverse": inv,
         "tests": {name: {"label": t.get("label"), "case": t.get("case"),

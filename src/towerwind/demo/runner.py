@@ -97,8 +97,14 @@ class DemoSettings:
 
     @classmethod
     def quick_settings(cls, turbine: str = "windpact-1.5mw") -> DemoSettings:
-        """Short records (200 s), a smaller network and surface (≈ 1 min)."""
-        return cls(turbine=turbine, quick=True, duration=200.0, id_duration=200.0,
+        """Short tests (200 s), a smaller network and surface (≈ 1 min).
+
+        The identification record is 300 s: with 200 s (170 s after spin-up) the
+        automatic order choice of the NREL 5 MW, whose tower mode is slow (0.32 Hz),
+        ended unstable on some turbulence seeds (the held-out last quarter is then
+        only ≈ 13 tower periods).
+        """
+        return cls(turbine=turbine, quick=True, duration=200.0, id_duration=300.0,
                    figure_estimates=("RtAeroFxh_rls_est", "RtVAvgxh_rls-nn_est",
                                      "RtVAvgxh_fused-dyn_est"),
                    nn_max_iter=120, nn_samples=6000,
@@ -321,6 +327,38 @@ def _select_turbine_cases(cases: list[OpenFastCase], turbine: str | None
     return kept or cases, family
 
 
+def _record_use(found: list[OpenFastCase], cases: list[OpenFastCase],
+                id_case: OpenFastCase, est_cases: list[OpenFastCase], family: str | None,
+                turbine: str | None) -> dict[str, list[dict[str, str]]]:
+    """Which records the run uses (and for what) and which it skips, with the reason.
+
+    A folder mixing turbines keeps one turbine's records (one tower model serves one
+    turbine); dropping the others without a word would look like a complete run.
+    """
+    why_family = ("--turbine" if turbine else
+                  "the thesis's turbine, the folder mixes turbines" if len(
+                      {_case_family(c.name) for c in found} - {None}) > 1 else
+                  "the records' names")
+    used = []
+    for c in cases:
+        roles = (["identification"] if c is id_case else []) + (
+            ["estimation"] if c in est_cases else [])
+        used.append({"record": str(c.record), "use": " + ".join(roles)})
+    skipped = [{"record": str(c.record),
+                "reason": f"a {_case_family(c.name)} record (by its name), the run is on "
+                          f"the {family} ({why_family}); one tower model serves one turbine"}
+               for c in found if c not in cases]
+    return {"used": used, "skipped": skipped}
+
+
+def _record_use_lines(records: dict[str, list[dict[str, str]]]) -> list[str]:
+    n_used, n_skip = len(records["used"]), len(records["skipped"])
+    lines = [f"records: {n_used} used, {n_skip} skipped"]
+    lines += [f"  used    {r['record']} ({r['use']})" for r in records["used"]]
+    lines += [f"  skipped {r['record']}: {r['reason']}" for r in records["skipped"]]
+    return lines
+
+
 def _openfast_turbine(cases: list[OpenFastCase], turbine: str | None, family: str | None):
     """Turbine of the records: --turbine, else a deck (built-in controller), else by name."""
     from towerwind.exceptions import TurbineError
@@ -370,7 +408,8 @@ def run_demo(out_dir: str | Path, *, quick: bool = False, openfast: str | Path |
     out_dir : str or pathlib.Path
         Report directory (created); finished stages in ``out_dir/.cache`` are reused.
     quick : bool
-        Short records (240 s) and a smaller network: about a minute.
+        Short records (200-s tests, a 300-s identification record) and a smaller
+        network: about a minute.
     openfast : str or pathlib.Path, optional
         Folder of OpenFAST records (see module docstring) instead of the simulator.
     turbine : str, optional
@@ -542,12 +581,19 @@ def _openfast_chain(runner: _Stages, s: DemoSettings, folder: Path, turbine: str
     found = discover_openfast(folder)
     # records of different turbines cannot share one tower model
     cases, family = _select_turbine_cases(found, turbine)
-    if len(cases) < len(found):
-        prog.note(f"using the {len(cases)} {family} record(s) of {len(found)}")
     t, tsource = _openfast_turbine(cases, turbine, family)
     ref_name = _reference_name(t, tsource)
     id_case = next((c for c in cases if c.prbs), cases[0])
     est_cases = [c for c in cases if c is not id_case] or [id_case]
+    records = _record_use(found, cases, id_case, est_cases, family, turbine)
+    for line in _record_use_lines(records):
+        prog.note(line)
+    if records["skipped"]:  # shown even without progress lines: the run is partial
+        import warnings
+
+        warnings.warn(f"--openfast {folder}: skipped " + "; ".join(
+            f"{Path(r['record']).name} ({r['reason']})" for r in records["skipped"]),
+            stacklevel=2)
     t_max = s.openfast_t_max
     try:
         _check_openfast_records(cases, id_case, t_max)
@@ -594,6 +640,7 @@ def _openfast_chain(runner: _Stages, s: DemoSettings, folder: Path, turbine: str
                                          "field": str(id_case.field) if id_case.field else None,
                                          "wind_speed": id_case.mean_wind}}
     res["mode"] = "openfast"
+    res["openfast_records"] = records
     res["openfast_dir"] = str(folder)
     res["turbine"] = {"name": t.name, "source": tsource, "reference": ref_name}
     return res

@@ -28,6 +28,7 @@ from towerwind.evaluate.maps import (
     rotor_disk_mean_wind,
 )
 from towerwind.evaluate.metrics import (
+    COHERENCE_BANDS_HZ,
     band_error_rms,
     mean_comparison,
     thrust_metrics,
@@ -372,6 +373,12 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
         e, tr = values[p.name], values[p.truth]
         n_valid = int(np.sum(np.isfinite(e) & np.isfinite(tr)))
         m = _pair_metrics(ds, p, e, tr, dt)
+        unresolved = [k for k in COHERENCE_BANDS_HZ if k in m and not np.isfinite(m[k])]
+        if unresolved:
+            ctx.notes.append(f"{p.key}: {', '.join(unresolved)} not computed (null): the "
+                             f"{t.size}-sample record is too short for "
+                             + ", ".join(f"{lo:g}-{hi:g} Hz" for k, (lo, hi)
+                                         in COHERENCE_BANDS_HZ.items() if k in unresolved))
         estimates[p.key] = {"name": p.name, "truth": p.truth, "kind": p.kind,
                             "baseline": p.baseline, "n_samples": n_valid, **m}
 
@@ -469,9 +476,15 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
 
 def _pair_metrics(ds: xr.Dataset, p: EstimatePair, e: np.ndarray, tr: np.ndarray,
                   dt: float) -> dict[str, Any]:
-    """Metrics of one pair; a failure names the file and the pair (the metric cannot)."""
+    """Metrics of one pair; a failure names the file and the pair (the metric cannot).
+
+    A coherence band the record is too short to resolve is NaN (null in summary.json),
+    as in ``towerwind estimate``'s scores: the other metrics of a short record still
+    mean something. Fewer than 16 samples is still refused (by the metrics).
+    """
     try:
-        return wind_metrics(e, tr, dt) if p.kind == "wind" else thrust_metrics(e, tr)
+        return (wind_metrics(e, tr, dt, short_record="nan") if p.kind == "wind"
+                else thrust_metrics(e, tr))
     except InputDataError as exc:
         raise InputDataError(f"{_record_label(ds)}: {p.name} against {p.truth}: {exc}") from None
 
