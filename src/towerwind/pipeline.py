@@ -559,6 +559,77 @@ def identified_tower_modes(model: Any, *, near_hz: float | None = None,
 
 
 # --------------------------------------------------------------------------- estimation
+def _spectral_radius(model: Any) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(model.A, float)))))
+
+
+def identify_stable_tower_model(ds: xr.Dataset, *, record: str, decimate: int = 2,
+                                order: int | str = "auto",
+                                remedy: str = "a longer identification record",
+                                **kwargs: Any) -> tuple[Any, str | None]:
+    """:func:`identify_tower_model`, but never an unstable model.
+
+    On a short or difficult record the automatic order choice can end unstable: its
+    held-out check (last 25 % of the record) finds every candidate unstable and the gap
+    order is kept (seen on the quick NREL 5 MW demo, 170 s at 50 Hz, a 0.07-Hz pole
+    outside the unit circle, and on a campaign's 600-s 5 MW record). The estimators
+    refuse such a model, so it must not be stored: first the other candidate orders the
+    held-out check found stable (best first), then a twice coarser decimation (warned),
+    else a ModelError naming the record and ``remedy``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+    record : str
+        Name of the record for messages.
+    decimate, order
+        The requested settings (see :func:`identify_tower_model`).
+    remedy : str
+        What to do when every attempt is unstable, for the message.
+    **kwargs
+        Passed to :func:`identify_tower_model` (``turbine``, ``t_min``, ``method``,
+        ``output``, ``validation``...).
+
+    Returns
+    -------
+    (model, note)
+        ``note`` says which fallback gave the model (None: the requested settings).
+    """
+    from towerwind.exceptions import ModelError
+    from towerwind.sysid import IdentificationWarning
+
+    model = identify_tower_model(ds, decimate=decimate, order=order, **kwargs)
+    rho = _spectral_radius(model)
+    if rho < 1.0:
+        return model, None
+    tried = [f"decimate {decimate}, order {order} -> order {model.order}, "
+             f"spectral radius {rho:.6f}"]
+    attempts: list[tuple[int, Any]] = []
+    if order == "auto":
+        scores = model.meta.get("order_selection", {}).get("heldout_vaf_percent") or {}
+        stable = sorted((float(v), int(k)) for k, v in scores.items()
+                        if float(v) > 0 and int(k) != model.order)
+        attempts += [(decimate, n) for _, n in reversed(stable)]
+        attempts.append((2 * decimate, "auto"))
+    for dec, n in attempts:
+        try:
+            cand = identify_tower_model(ds, decimate=dec, order=n, **kwargs)
+        except (InputDataError, ModelError) as exc:
+            tried.append(f"decimate {dec}, order {n}: {exc}")
+            continue
+        rho = _spectral_radius(cand)
+        if rho < 1.0:
+            note = (f"decimate {decimate}, order {order} gave an unstable model "
+                    f"(spectral radius {_spectral_radius(model):.6f}); used decimate {dec}, "
+                    f"order {n} -> order {cand.order}")
+            warnings.warn(f"identify: {note}", IdentificationWarning, stacklevel=2)
+            return cand, note
+        tried.append(f"decimate {dec}, order {n} -> order {cand.order}, "
+                     f"spectral radius {rho:.6f}")
+    raise ModelError(f"identify: every tower model identified on {record} is unstable "
+                     f"({'; '.join(tried)}); the estimators cannot use it. Use {remedy}")
+
+
 def record_at_dt(record: xr.Dataset, dt: float) -> xr.Dataset:
     """The record at sample time ``dt``, an integer multiple of its own (every k-th sample).
 

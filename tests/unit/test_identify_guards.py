@@ -58,13 +58,16 @@ def test_window_below_the_minimum_is_refused_and_at_it_accepted():
     assert m.is_stable()
 
 
-def test_too_few_periods_of_the_identified_slowest_mode_is_refused():
-    # a 0.1-Hz tower: 200 s are only 20 periods, though above the duration minimum
+def test_too_few_periods_of_the_identified_slowest_mode_is_refused_on_a_short_window():
+    # a 0.1-Hz tower: 150 s are only 15 periods, though above the duration minimum
     u, y, _ = two_mode_tower_data(4000, dt=0.05, seed=2, frequencies_hz=(0.10, 1.2))
     t = np.arange(u.size) * 0.05
     ds = record_from_arrays(t, {"RtAeroFxh": u, "TTDspFA": y}, source="slow tower")
     with pytest.raises(InputDataError, match=r"slowest lightly damped mode \(0\.1\d* Hz\)"
                                              r".*50 periods"):
+        identify_tower(ds, t_min=0.0, t_max=150.0, decimate=1, order=4)
+    # from 180 s on the tower mode is reliable and a slow mode only warned (200 s here)
+    with pytest.warns(IdentificationWarning, match=r"\(0\.1\d* Hz\) has only 20 periods"):
         identify_tower(ds, t_min=0.0, decimate=1, order=4)
 
 

@@ -88,14 +88,21 @@ def _identification_record(cfg: CampaignConfig, turbine: Any) -> tuple[Any, floa
 
 
 def _identify(cfg: CampaignConfig, rec: Any, t_min: float, turbine: Any) -> Any:
-    """identify_tower on the campaign's record; "too short" named by the campaign's key."""
+    """The campaign's tower model: stable, and "too short" named by the campaign's key."""
     from towerwind import pipeline
 
     def fit(decimate: int) -> Any:
-        model = pipeline.identify_tower_model(rec, output=cfg.measurement,
-                                              order=cfg.identification.order,
-                                              decimate=decimate, t_min=t_min, turbine=turbine)
+        # never an unstable model (other orders, then coarser decimation): the automatic
+        # order of a simulated 5 MW record can end unstable, as in the demo
+        model, note = pipeline.identify_stable_tower_model(
+            rec, record=str(rec.attrs.get("source", "identification record")),
+            output=cfg.measurement, order=cfg.identification.order, decimate=decimate,
+            t_min=t_min, turbine=turbine,
+            remedy="a longer identification record (identification.duration, or "
+                   "identification_file)")
         model.meta["campaign_identification_decimate"] = decimate
+        if note:
+            model.meta["identification_fallback"] = note
         return model
 
     try:
@@ -104,9 +111,9 @@ def _identify(cfg: CampaignConfig, rec: Any, t_min: float, turbine: Any) -> Any:
         if "too little data" not in str(exc):
             raise
         first = exc
-    # at the full 100 Hz the automatic order of the NREL 5 MW's 600-s record adds a
-    # spurious 0.08-Hz mode that 600 s cannot cover 50 periods of; at 50 Hz (the demo's
-    # default decimation) it identifies the tower. Deterministic: same record, same model
+    # at the full 100 Hz the automatic order can add a spurious slow mode that a short
+    # record cannot cover 50 periods of; at 50 Hz (the demo's default decimation) it
+    # identifies the tower. Deterministic: same record, same model
     try:
         return fit(2)
     except InputDataError:

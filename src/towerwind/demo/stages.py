@@ -19,8 +19,7 @@ import numpy as np
 import xarray as xr
 
 from towerwind import pipeline as pl
-from towerwind.exceptions import InputDataError, ModelError
-from towerwind.sysid import IdentificationWarning
+from towerwind.exceptions import InputDataError
 
 __all__ = [
     "aero_stage",
@@ -195,60 +194,15 @@ def identify_stage(work: Path, *, turbine: Any, record: str, validation: Sequenc
             "record": str(ds.attrs.get("source", record)), "figures": figs}
 
 
-def _spectral_radius(model: Any) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(model.A, float)))))
-
-
 def _identify_stable(ds: xr.Dataset, vals: Sequence[xr.Dataset], *, record: str, turbine: Any,
                      t_min: float, decimate: int, order: Any, method: str
                      ) -> tuple[Any, str | None]:
-    """Identify the tower model; never return an unstable one.
-
-    On a short record the automatic order choice can end unstable: its held-out check
-    (last 25 % of the record) finds every candidate unstable and the gap order is kept
-    (seen on the quick NREL 5 MW demo, 170 s at 50 Hz, a 0.07-Hz pole outside the unit
-    circle). The estimators refuse such a model, so it must not be cached: first the
-    other candidate orders the held-out check found stable (best first), then a twice
-    coarser decimation, else a ModelError naming the record and the remedy.
-
-    Returns
-    -------
-    (model, note)
-        ``note`` says which fallback gave the model (None: the requested settings).
-    """
-    kw = dict(turbine=turbine, t_min=t_min, method=method, validation=vals)
-    model = pl.identify_tower_model(ds, decimate=decimate, order=order, **kw)
-    rho = _spectral_radius(model)
-    if rho < 1.0:
-        return model, None
-    tried = [f"decimate {decimate}, order {order} -> order {model.order}, "
-             f"spectral radius {rho:.6f}"]
-    attempts: list[tuple[int, Any]] = []
-    if order == "auto":
-        scores = model.meta.get("order_selection", {}).get("heldout_vaf_percent") or {}
-        stable = sorted((float(v), int(k)) for k, v in scores.items()
-                        if float(v) > 0 and int(k) != model.order)
-        attempts += [(decimate, n) for _, n in reversed(stable)]
-        attempts.append((2 * decimate, "auto"))
-    for dec, n in attempts:
-        try:
-            cand = pl.identify_tower_model(ds, decimate=dec, order=n, **kw)
-        except (InputDataError, ModelError) as exc:
-            tried.append(f"decimate {dec}, order {n}: {exc}")
-            continue
-        rho = _spectral_radius(cand)
-        if rho < 1.0:
-            note = (f"decimate {decimate}, order {order} gave an unstable model "
-                    f"(spectral radius {_spectral_radius(model):.6f}); used decimate {dec}, "
-                    f"order {n} -> order {cand.order}")
-            warnings.warn(f"identify: {note}", IdentificationWarning, stacklevel=2)
-            return cand, note
-        tried.append(f"decimate {dec}, order {n} -> order {cand.order}, "
-                     f"spectral radius {rho:.6f}")
-    raise ModelError(f"identify: every tower model identified on {record} is unstable "
-                     f"({'; '.join(tried)}); the estimators cannot use it. Use a longer "
-                     "identification record (the demo without --quick, or an OpenFAST PRBS "
-                     "record of several hundred seconds)")
+    """:func:`towerwind.pipeline.identify_stable_tower_model` with the demo's remedy."""
+    return pl.identify_stable_tower_model(
+        ds, record=record, decimate=decimate, order=order, turbine=turbine, t_min=t_min,
+        method=method, validation=vals,
+        remedy="a longer identification record (the demo without --quick, or an "
+               "OpenFAST PRBS record of several hundred seconds)")
 
 
 def bem_stage(work: Path, *, turbine: Any, record: str, t_min: float, t_max: float | None,

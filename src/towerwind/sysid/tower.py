@@ -363,11 +363,25 @@ def _require_duration(usable: dict, need_s: float, why: str) -> None:
 
 
 def _require_periods(model: StateSpaceModel, usable: dict) -> None:
-    """Refuse a model whose slowest lightly damped mode the data cover too few periods of."""
+    """Refuse a model whose slowest lightly damped mode the data cover too few periods of.
+
+    Only below :data:`RELIABLE_IDENTIFICATION_SECONDS`: there such a mode is the sign of
+    a fit on too little data. On a longer window the tower mode itself is reliable
+    (docs/sysid.md, "Record length"), and a slow extra mode is warned, not refused: a
+    600-s simulated 5 MW record fitted at 100 Hz carries a spurious 0.08-Hz one.
+    """
     f_slow = _slowest_oscillation(model.A, model.B, model.C, model.dt)
     if f_slow is None:
         return
     need = MIN_IDENTIFICATION_PERIODS / f_slow
+    if usable["seconds"] >= RELIABLE_IDENTIFICATION_SECONDS:
+        if usable["seconds"] < need:
+            warnings.warn(
+                f"{usable['source']}: the identified model's slowest lightly damped mode "
+                f"({f_slow:.3g} Hz) has only {usable['seconds'] * f_slow:.0f} periods in the "
+                f"{usable['seconds']:.0f}-s window: probably not a tower mode",
+                IdentificationWarning, stacklevel=3)
+        return
     _require_duration(usable, need,
                       f"the identified model's slowest lightly damped mode ({f_slow:.3g} Hz) "
                       f"needs at least {MIN_IDENTIFICATION_PERIODS:g} periods, i.e. "
