@@ -55,3 +55,17 @@ def test_cli_reports_the_simulated_end_time(tmp_path):
     assert "simulated to t = 1.001 s" in res.output
     t = xr.load_dataset(tmp_path / "r.nc")["time"].values
     assert t[-1] == pytest.approx(1.001)
+
+
+def test_a_borrowed_controller_is_warned_before_simulating(tmp_path):
+    """The 5 MW rotor with the WindPACT's controller (tip speed 135 m/s): a warning."""
+    from towerwind.exceptions import PlausibilityWarning
+    from towerwind.turbine import write_turbine_yaml
+
+    big, wp = load_turbine("nrel-5mw"), load_turbine("windpact-1.5mw")
+    path = write_turbine_yaml(big.replace(name="5mw-wp-ctrl", controller=wp.controller),
+                              tmp_path / "odd.yaml")
+    with pytest.warns(PlausibilityWarning, match="odd.yaml: the controller may not fit"):
+        CliRunner().invoke(app, ["simulate", "--turbine", str(path), "--wind-speed", "14",
+                                 "--duration", "1", "--out", str(tmp_path / "x.nc")],
+                           catch_exceptions=True)

@@ -107,6 +107,16 @@ def register(app: typer.Typer) -> None:
             raise ConfigurationError(f"--out {out}: use a .nc or .parquet file name")
         prepare_output(out)  # a bad --out must fail now, not after the simulation
         t = load_turbine(turbine)
+        # a YAML exported with a borrowed controller (turbine export --controller) would
+        # otherwise run e.g. the 5 MW rotor at the WindPACT's rated speed without a word
+        import warnings
+
+        from towerwind.exceptions import PlausibilityWarning
+        from towerwind.turbine.checks import controller_mismatch
+
+        for msg in controller_mismatch(t):
+            warnings.warn(f"{turbine}: the controller may not fit this rotor: {msg}",
+                          PlausibilityWarning, stacklevel=2)
         if wind_file is not None:
             if wind_speed is not None:
                 raise ConfigurationError("give either --wind-speed or --wind-file, not both")
