@@ -91,37 +91,24 @@ def _identify(cfg: CampaignConfig, rec: Any, t_min: float, turbine: Any) -> Any:
     """The campaign's tower model: stable, and "too short" named by the campaign's key."""
     from towerwind import pipeline
 
-    def fit(decimate: int) -> Any:
+    try:
         # never an unstable model (other orders, then coarser decimation): the automatic
         # order of a simulated 5 MW record can end unstable, as in the demo
         model, note = pipeline.identify_stable_tower_model(
             rec, record=str(rec.attrs.get("source", "identification record")),
-            output=cfg.measurement, order=cfg.identification.order, decimate=decimate,
+            output=cfg.measurement, order=cfg.identification.order, decimate=1,
             t_min=t_min, turbine=turbine,
             remedy="a longer identification record (identification.duration, or "
                    "identification_file)")
-        model.meta["campaign_identification_decimate"] = decimate
-        if note:
-            model.meta["identification_fallback"] = note
-        return model
-
-    try:
-        return fit(1)
     except InputDataError as exc:
-        if "too little data" not in str(exc):
+        if "too little data" not in str(exc) or cfg.identification_file is not None:
             raise
-        first = exc
-    # at the full 100 Hz the automatic order can add a spurious slow mode that a short
-    # record cannot cover 50 periods of; at 50 Hz (the demo's default decimation) it
-    # identifies the tower. Deterministic: same record, same model
-    try:
-        return fit(2)
-    except InputDataError:
-        if cfg.identification_file is not None:
-            raise first from None
         # identify_tower's advice names its CLI options (--t-min, ...); a campaign user
         # sets the record length with identification.duration
-        raise InputDataError(_too_short_message(cfg, turbine, str(first))) from first
+        raise InputDataError(_too_short_message(cfg, turbine, str(exc))) from exc
+    if note:
+        model.meta["identification_fallback"] = note
+    return model
 
 
 def _too_short_message(cfg: CampaignConfig, turbine: Any, detail: str) -> str:
