@@ -567,14 +567,17 @@ def _is_units_row(row: list[str]) -> bool:
                                     or _ISO_DATE.match(c) for c in fields)
 
 
+_DECIMAL_POINT_ADVICE = ("; write the file with decimal points (e.g. pandas.read_csv(path, "
+                         "sep=';', decimal=',').to_csv(new_path, index=False))")
+
+
 def _comma_hint(value: Any) -> str:
     """Advice for a text value that is a decimal-comma number ("" for anything else)."""
     if not (isinstance(value, str) and _COMMA_NUMBER.match(value)):
         return ""
     return (f"; {value!r} looks like a number with a decimal comma, which is read only "
-            "from a ';'-, tab- or space-separated CSV whose numbers all use it: write the "
-            "file with decimal points (e.g. pandas.read_csv(path, sep=';', "
-            "decimal=',').to_csv(new_path, index=False))")
+            "from a ';'-, tab- or space-separated CSV whose numbers all use it"
+            + _DECIMAL_POINT_ADVICE)
 
 
 def _sample_fields(path: Path, delim: str | None, skip: int) -> list[str]:
@@ -604,9 +607,7 @@ def _decimal_separator(path: Path, delim: str | None, skip: int, source: str) ->
     if not commas:
         return "."
     found = f"{source}: numbers with a decimal comma (e.g. {commas[0]!r})"
-    convert = ("; write the file with decimal points and a ',' or ';' separator (e.g. "
-               "pandas.read_csv(path, sep=';', decimal=',').to_csv(new_path, index=False) "
-               "after fixing the numbers)")
+    convert = _DECIMAL_POINT_ADVICE
     if delim == ",":
         raise InputDataError(f"{found} in a comma-separated file: the comma cannot be both "
                              f"the separator and the decimal mark{convert}")
