@@ -19,7 +19,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
 import yaml
 from pydantic import (
     BaseModel,
@@ -32,6 +31,7 @@ from pydantic import (
 
 from towerwind.exceptions import ConfigurationError
 from towerwind.sysid.tower import RELIABLE_IDENTIFICATION_SECONDS
+from towerwind.wind.fields import rotor_grid_width
 
 __all__ = ["CampaignConfig", "CaseSpec", "IdentificationConfig", "default_methods",
            "load_campaign", "resolve_grid_width", "rotor_grid_width"]
@@ -42,22 +42,6 @@ KNOWN_METHODS = ("rls", "augmented", "fused", "fused-ekf", "rotor-ekf", "hub")
 STATIC_LEVEL_METHODS = ("rls", "augmented")
 #: tower channels without a static response (acceleration)
 NO_STATIC_LEVEL = ("YawBrTAxp",)
-#: the thesis's field side (Table 5.1), enough for the 70-m WindPACT rotor
-THESIS_GRID_WIDTH = 120.0
-#: field side per tip radius for larger rotors: the rule `towerwind demo` sizes its
-#: field with (145 m for the 63-m NREL 5 MW), a margin of ~15 % beyond the rotor disk
-GRID_WIDTH_PER_TIP_RADIUS = 2.3
-
-
-def rotor_grid_width(tip_radius: float) -> float:
-    """Side (m) of a turbulence grid that covers a rotor of `tip_radius` (m).
-
-    The thesis's 120 m for rotors it covers, else ``ceil(2.3 R)`` (same rule as
-    ``towerwind demo``).
-    """
-    return max(THESIS_GRID_WIDTH, float(np.ceil(GRID_WIDTH_PER_TIP_RADIUS * tip_radius)))
-
-
 def default_methods(measurement: str) -> list[str]:
     """Methods run when the campaign gives none: ``rls``, or ``fused`` for an accelerometer."""
     return ["fused"] if measurement in NO_STATIC_LEVEL else ["rls"]

@@ -35,6 +35,7 @@ from towerwind._cache import atomic_write_text, file_digest
 from towerwind.demo import stages as st
 from towerwind.demo.cache import StageCache
 from towerwind.exceptions import InputDataError
+from towerwind.wind.fields import rotor_grid_width
 
 __all__ = ["DemoResult", "DemoSettings", "discover_openfast", "run_demo"]
 
@@ -499,7 +500,7 @@ def _simulated_chain(runner: _Stages, s: DemoSettings, t) -> dict[str, Any]:
     ref_name = _reference_name(t, s.turbine)
     res = _common_stages(runner, s, t, token, ref_name)
     # the thesis's 120-m field covers a 70-m rotor; a larger rotor gets a field that covers it
-    grid_width = max(s.grid_width, float(np.ceil(2.3 * t.rotor.tip_radius)))
+    grid_width = rotor_grid_width(t.rotor.tip_radius, minimum=s.grid_width)
     common = dict(spinup=s.spinup, dt=s.dt, grid_width=grid_width, grid_points=s.grid_points,
                   field_dt=s.field_dt, shear_exponent=s.shear_exponent,
                   prbs_clock_s=s.prbs_clock_s)

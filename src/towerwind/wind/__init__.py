@@ -16,7 +16,7 @@ convention; ``time_offset_s = -(GridWidth/2)/U`` for non-periodic fields, 0 for 
 ('m/s', 480)
 """
 
-from towerwind.wind.fields import generate_field, grid_coordinates
+from towerwind.wind.fields import generate_field, grid_coordinates, rotor_grid_width
 from towerwind.wind.readers import read_bts, read_wind_npz
 from towerwind.wind.rotor_average import (
     blade_node_positions,
@@ -46,6 +46,7 @@ __all__ = [
     "disk_average_weights",
     "generate_field",
     "grid_coordinates",
+    "rotor_grid_width",
     "hub_height_wind",
     "iec_coherence",
     "iec_turbulence_parameters",

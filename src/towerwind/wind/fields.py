@@ -461,4 +461,18 @@ def generate_field(
     return ds
 
 
-__all__ = ["generate_field", "grid_coordinates"]
+__all__ = ["generate_field", "grid_coordinates", "rotor_grid_width"]
+
+#: The thesis's field side (Table 5.1, m), enough for the 70-m WindPACT rotor.
+THESIS_GRID_WIDTH = 120.0
+#: Field side per tip radius for larger rotors (145 m for the 63-m NREL 5 MW), a margin of
+#: about 15 % beyond the rotor disk.
+GRID_WIDTH_PER_TIP_RADIUS = 2.3
+
+
+def rotor_grid_width(tip_radius: float, minimum: float = THESIS_GRID_WIDTH) -> float:
+    """Side (m) of a turbulence grid that covers a rotor of `tip_radius` (m).
+
+    ``minimum`` (default the thesis's 120 m) for rotors it covers, else ``ceil(2.3 R)``.
+    """
+    return max(float(minimum), float(np.ceil(GRID_WIDTH_PER_TIP_RADIUS * tip_radius)))
