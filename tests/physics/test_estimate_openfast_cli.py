@@ -93,3 +93,25 @@ def test_estimate_cli_on_the_pitch_perturbed_record(openfast_dir, tmp_path):
     assert m["wind_rmse_mps"] < WELIB_S1403_RMSE, m
     assert m["wind_rmse_mps"] < out["baselines"]["rotor-ekf"]["wind_rmse_mps"], m
     assert abs(m["wind_lag_s"]) < 0.2, m
+
+
+@pytest.mark.parametrize("wind", [11, 14, 18])
+def test_estimate_cli_scores_a_steady_wind_record(openfast_dir, model_file, wind):
+    # OpenFAST's steady-inflow pluck runs: the hub anemometer is constant, so its
+    # correlation, lag and coherence are undefined; the run used to stop on that with
+    # "est is constant" instead of reporting the level errors that such a run is for
+    case = f"NREL5MW_pluck_U{wind}"
+    rec = str(openfast_dir / "modal" / case / f"{case}.outb")
+    r = CliRunner().invoke(app, ["estimate", rec, "--turbine", "nrel-5mw",
+                                 "--model", str(model_file), "--method", "fused",
+                                 "--out", str(model_file.parent / f"{case}.nc"), "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output[r.output.index("{"):])
+    hub = out["baselines"]["hub_anemometer"]
+    assert hub["wind_correlation"] is None or hub["wind_correlation"] != hub["wind_correlation"]
+    # the calibration made at 14 m/s in turbulence, used at a steady 11-18 m/s
+    # (measured bias -0.19 / -0.07 / 0.00 m/s: the BEM-vs-AeroDyn torque gap grows
+    # with the rotor load, docs/estimate.md "Calibration")
+    m = out["methods"]["fused"]
+    assert abs(m["wind_bias_mps"]) < 0.25, m
+    assert m["wind_rmse_mps"] < 0.3, m

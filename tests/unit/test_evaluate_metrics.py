@@ -378,3 +378,15 @@ def test_wind_metrics_short_record_option():
     m = wind_metrics(est, true, 0.01, short_record="nan")
     assert math.isnan(m["coherence_low"]) and 0 < m["coherence_mid"] <= 1
     assert m["wind_rmse_mps"] == pytest.approx(0.1, rel=0.1)
+
+
+def test_wind_metrics_of_a_steady_reference_keep_the_level_errors():
+    # a steady-inflow record: the anemometer is constant; its offset is still measurable
+    t = np.arange(20_000) * 0.01
+    est = 11.0 + 0.3 + 0.05 * np.sin(2 * np.pi * 0.2 * t)
+    with pytest.warns(UserWarning, match="reference wind is constant"):
+        m = wind_metrics(est, np.full(t.size, 11.0), 0.01)
+    assert m["wind_bias_mps"] == pytest.approx(0.3, abs=1e-3)
+    assert m["wind_rmse_mps"] == pytest.approx(math.sqrt(0.3**2 + 0.05**2 / 2), rel=1e-3)
+    for k in ("wind_correlation", "wind_lag_s", "coherence_low", "coherence_mid"):
+        assert math.isnan(m[k]), k

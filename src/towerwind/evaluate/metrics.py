@@ -11,6 +11,7 @@ The metric key names are those of ``docs/dev/interfaces.md``.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import scipy.signal
@@ -609,18 +610,34 @@ def wind_metrics(est, true, dt, *, short_record: str = "raise") -> dict[str, flo
     InputDataError
         As the individual metrics, e.g. a record too short for 0.02 Hz.
 
+    Warns
+    -----
+    UserWarning
+        When either signal is constant (steady inflow): RMSE and bias are computed,
+        correlation, lag and coherence are NaN.
+
     See Also
     --------
     rmse, bias, correlation, lag_seconds, band_coherence
     """
+    if short_record not in ("raise", "nan"):
+        raise TypeError(f"short_record must be 'raise' or 'nan', got {short_record!r}")
     out = {
         "wind_rmse_mps": rmse(est, true),
         "wind_bias_mps": bias(est, true),
-        "wind_correlation": correlation(est, true),
-        "wind_lag_s": lag_seconds(est, true, dt),
     }
-    if short_record not in ("raise", "nan"):
-        raise TypeError(f"short_record must be 'raise' or 'nan', got {short_record!r}")
+    e, t = paired_valid(est, true, min_samples=3, what="wind_metrics")
+    flat = [name for name, x in (("estimate", e), ("reference", t)) if np.ptp(x) == 0.0]
+    if flat:
+        # a steady-inflow record (a pluck or step test, a constant anemometer) still has
+        # a level error worth reporting; only the metrics of the fluctuations are undefined
+        warnings.warn(f"wind_metrics: the {' and the '.join(flat)} wind is constant: "
+                      "correlation, lag and coherence are undefined (NaN)", stacklevel=2)
+        out.update(wind_correlation=math.nan, wind_lag_s=math.nan,
+                   **{key: math.nan for key in COHERENCE_BANDS_HZ})
+        return out
+    out["wind_correlation"] = correlation(est, true)
+    out["wind_lag_s"] = lag_seconds(est, true, dt)
     for key, (lo, hi) in COHERENCE_BANDS_HZ.items():
         try:
             out[key] = band_coherence(est, true, dt, lo, hi)
