@@ -49,10 +49,11 @@ def test_windpact_decks_load_as_the_builtin(openfast_dir, case):
 
 @pytest.mark.parametrize("case", NREL_CASES)
 def test_nrel_decks_say_how_to_give_the_controller(openfast_dir, case):
+    # these decks are the built-in 5MW, whose controller is then used (with this warning)
     fst = _deck(openfast_dir, case)
-    with pytest.raises(TurbineError) as e:
+    with pytest.warns(TurbineWarning, match="built-in turbine 'nrel-5mw'") as rec:
         load_turbine(fst)
-    msg = str(e.value)
+    msg = " ".join(str(w.message) for w in rec if "built-in" in str(w.message))
     assert "list index out of range" not in msg and "VSContrl=5" in msg
     assert f"towerwind turbine export {fst} --controller nrel-5mw --out" in msg
     if "PRBS" in case:

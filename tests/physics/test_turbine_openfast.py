@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,8 @@ import pytest
 
 from towerwind.exceptions import TurbineError
 from towerwind.turbine import load_turbine, read_pitch_ipt
+from towerwind.turbine.identity import fingerprint_difference
+from towerwind.turbine.openfast import TurbineWarning
 
 CASES = {
     "windpact-1.5mw": "WP1.5MW_U14_TIB_s2401",
@@ -68,14 +71,33 @@ def test_pitch_ipt_gains(openfast_dir: Path):
     assert g["schedule_factor"][0] == pytest.approx(1.0, rel=0.01)
 
 
-def test_dll_controller_needs_explicit_settings(openfast_dir: Path):
+def test_dll_controller_of_a_builtin_deck_is_the_builtins(openfast_dir: Path):
+    # the 5MW deck's baseline DISCON cannot be read, but the deck is the built-in
+    # turbine, whose controller is that DISCON's: used, and said
     case = CASES["nrel-5mw"]
     fst = openfast_dir / case / "input_deck" / f"{case}.fst"
-    with pytest.raises(TurbineError, match="VSContrl=5.*controller="):
-        load_turbine(fst)
+    with pytest.warns(TurbineWarning, match="VSContrl|built-in turbine 'nrel-5mw'"):
+        t = load_turbine(fst)
+    assert t.controller.rated_power == load_turbine("nrel-5mw").controller.rated_power
+    assert fingerprint_difference(t.fingerprint(), load_turbine("nrel-5mw").fingerprint()) is None
     t = load_turbine(fst, controller=load_turbine("nrel-5mw").controller)
     assert t.controller.rated_power == 5.0e6
     assert t.aero_options["drag_in_axial_induction"] is False
+
+
+def test_dll_controller_of_another_turbine_needs_explicit_settings(openfast_dir: Path,
+                                                                  tmp_path: Path):
+    # the same deck with a 10 % longer tower is no built-in: its DLL stays unreadable
+    case = CASES["nrel-5mw"]
+    deck = tmp_path / "deck"
+    shutil.copytree(openfast_dir / case / "input_deck", deck)
+    ed = deck / "NRELOffshrBsline5MW_Onshore_ElastoDyn.dat"
+    text = ed.read_text()
+    new = re.sub(r"^(\s*)87\.6(\s+TowerHt)", r"\g<1>96.36\2", text, count=1, flags=re.M)
+    assert new != text
+    ed.write_text(new)
+    with pytest.raises(TurbineError, match="VSContrl=5.*controller="):
+        load_turbine(deck / f"{case}.fst")
 
 
 def test_missing_deck():

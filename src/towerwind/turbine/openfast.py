@@ -336,7 +336,12 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         source=f"{src}: drivetrain",
     )
     if controller is None:
-        controller = _controller_from_deck(v, p, drivetrain)
+        try:
+            controller = _controller_from_deck(v, p, drivetrain)
+        except TurbineError as err:
+            controller = _builtin_controller_for(p, rotor, drivetrain, twr_top, str(err))
+            if controller is None:
+                raise
     aero_options = {
         "tip_loss": bool(ad.get("TipLoss", True)),
         "hub_loss": bool(ad.get("HubLoss", True)),
@@ -358,6 +363,47 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         aero_options=aero_options,
         source=src,
     )
+
+
+#: structural quantities that must agree (relative) for a deck to be taken as a built-in
+_SAME_STRUCTURE_RTOL = 0.01
+
+
+def _builtin_controller_for(p: Path, rotor: Rotor, drivetrain: Drivetrain,
+                            tower_height: float, reason: str) -> Controller | None:
+    """The controller of the built-in turbine whose rotor, drivetrain and tower the deck has.
+
+    A DLL controller's gains cannot be read from a deck; when the deck *is* a built-in
+    turbine (the NREL 5MW deck with its baseline DISCON), that turbine's controller,
+    which is the DLL's, is used, with a warning that says so. None when no built-in fits.
+    """
+    from towerwind.turbine import BUILTIN_TURBINES, load_turbine
+
+    def close(a: float, b: float) -> bool:
+        return abs(a - b) <= _SAME_STRUCTURE_RTOL * max(abs(a), abs(b), 1e-12)
+
+    for name in sorted(BUILTIN_TURBINES):
+        b = load_turbine(name)
+        same = (rotor.n_blades == b.rotor.n_blades
+                and all(close(x, y) for x, y in (
+                    (rotor.tip_radius, b.rotor.tip_radius),
+                    (rotor.hub_radius, b.rotor.hub_radius),
+                    (rotor.hub_height, b.rotor.hub_height),
+                    (tower_height, b.tower.height),
+                    (drivetrain.gearbox_ratio, b.drivetrain.gearbox_ratio),
+                    (drivetrain.rotor_inertia, b.drivetrain.rotor_inertia),
+                    (drivetrain.generator_inertia, b.drivetrain.generator_inertia))))
+        if same:
+            why = reason.split(" Give the controller yourself")[0]
+            warnings.warn(
+                f"{why} The deck's rotor, drivetrain and tower are those of the built-in "
+                f"turbine {name!r}, so that turbine's controller "
+                f"({b.controller.rated_power / 1e6:g} MW, "
+                f"{b.controller.rated_rotor_speed_rpm:g} rpm rated) is used. If the DLL is "
+                f"another controller: {_controller_hint(p)}",
+                TurbineWarning, stacklevel=4)
+            return b.controller
+    return None
 
 
 def _controller_hint(p: Path) -> str:
