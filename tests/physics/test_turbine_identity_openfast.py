@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from towerwind.cli import app
 from towerwind.estimate.tower import TowerModel
-from towerwind.exceptions import ModelError, TurbineError
+from towerwind.exceptions import ModelError
 from towerwind.turbine import load_turbine
 from towerwind.turbine.identity import fingerprint_difference
 from towerwind.turbine.openfast import TurbineWarning

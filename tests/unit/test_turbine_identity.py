@@ -143,7 +143,7 @@ def test_dll_controller_message_names_infile_and_cli_way():
     from pathlib import Path
 
     with pytest.raises(TurbineError) as e:
-        _controller_from_deck(v, Path("/d/deck.fst"), dt)
+        _controller_from_deck(v, Path("/d/deck.fst"), dt, 63.0)
     msg = str(e.value)
     assert "pitch_prbs.txt" in msg and "DISCON_PRBS.so" in msg
     assert "towerwind turbine export /d/deck.fst --controller nrel-5mw --out" in msg

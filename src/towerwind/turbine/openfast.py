@@ -337,7 +337,7 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
     )
     if controller is None:
         try:
-            controller = _controller_from_deck(v, p, drivetrain)
+            controller = _controller_from_deck(v, p, drivetrain, rt)
         except TurbineError as err:
             controller = _builtin_controller_for(p, rotor, drivetrain, twr_top, str(err))
             if controller is None:
@@ -358,7 +358,7 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         nacelle=nacelle,
         controller=controller,
         blade_structure=blade,
-        air_density=float(ad.get("AirDens", 1.225)),
+        air_density=_air_density(ad, v),
         description=f"read from OpenFAST deck {p.name}",
         aero_options=aero_options,
         source=src,
@@ -427,15 +427,70 @@ def _dll_note(srv: dict[str, Any], v: dict[str, Any]) -> str:
         if v.get("_discon_error"):
             note += " (not a ROSCO DISCON.IN; not used)"
         elif v.get("DISCON_in"):
-            note += " (a ROSCO DISCON.IN, whose gains towerwind does not read)"
+            note += " (a ROSCO DISCON.IN that towerwind could not use)"
     return note
 
 
-def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain) -> Controller:
+def _air_density(ad: dict[str, Any], v: dict[str, Any]) -> float:
+    """AeroDyn's ``AirDens``; ``"default"`` (newer AeroDyn) means the .fst's ``AirDens``."""
+    for value in (ad.get("AirDens"), v.get("Fst", {}).get("AirDens"), 1.225):
+        try:
+            return float(str(value).strip("\"'"))
+        except (TypeError, ValueError):
+            continue
+    return 1.225
+
+
+def _rosco_file(v: dict[str, Any], p: Path) -> Path | None:
+    """ServoDyn's ``DLL_InFile`` when it is a file (relative to ServoDyn's input file)."""
+    infile = v["ServoDyn"].get("DLL_InFile")
+    if not infile or Path(str(infile)).name.lower() == "unused":
+        return None
+    servo = str(v.get("Fst", {}).get("ServoFile", "")).strip("\"'")
+    for base in (p.parent / Path(servo).parent, p.parent):
+        cand = base / str(infile).strip("\"'")
+        if cand.is_file():
+            return cand
+    return None
+
+
+def _controller_from_rosco(v: dict[str, Any], p: Path, dt: Drivetrain,
+                           tip_radius: float) -> Controller | None:
+    """The controller of a ROSCO DLL from its DISCON.IN, with a warning of what is approximated."""
+    from towerwind.turbine.rosco import controller_from_discon, is_rosco_discon, read_discon
+
+    path = _rosco_file(v, p)
+    if path is None:
+        return None
+    values = read_discon(path)
+    if not is_rosco_discon(values):
+        return None
+    step = v["ServoDyn"].get("DLL_DT", "default")
+    try:
+        step = float(step)
+    except (TypeError, ValueError):
+        step = float(v.get("Fst", {}).get("DT", 0.01))
+    ctrl, notes = controller_from_discon(values, gearbox_ratio=dt.gearbox_ratio,
+                                         tip_radius=tip_radius, dt=step, source=str(path))
+    warnings.warn(
+        f"{p}: controller read from the ROSCO DISCON.IN {path.name} (rated "
+        f"{ctrl.rated_power / 1e6:g} MW at {ctrl.rated_rotor_speed_rpm:.4g} rpm, exact); "
+        f"towerwind's baseline-style controller approximates the rest: {'; '.join(notes)}. "
+        "Estimation uses only the rated values; a simulation's closed loop is near ROSCO's, "
+        "not equal to it", TurbineWarning, stacklevel=4)
+    return ctrl
+
+
+def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain,
+                          tip_radius: float) -> Controller:
     srv = v["ServoDyn"]
     vs = int(srv.get("VSContrl", 0))
     pc = int(srv.get("PCMode", 0))
     gen_eff = dt.generator_efficiency
+    if vs == 5 and pc == 5:
+        ctrl = _controller_from_rosco(v, p, dt, tip_radius)
+        if ctrl is not None:
+            return ctrl
     if vs != 1:
         raise TurbineError(
             f"{p}: ServoDyn VSContrl={vs} (torque from a DLL:{_dll_note(srv, v)}); its gains "
