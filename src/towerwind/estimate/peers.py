@@ -217,12 +217,17 @@ def rosco_files(discon: str | Path | None = None, turbine: Any = None
                 ) -> tuple[Path, Path, Path]:
     """(libdiscon, DISCON.IN, performance file) ROSCO's EKF will run with.
 
-    ``discon`` None takes the rosco wheel's NREL-5MW ``DISCON.IN``. With ``turbine``,
+    ``discon`` None takes the DISCON.IN the turbine's controller was read from (a deck
+    running ROSCO), else the rosco wheel's NREL-5MW ``DISCON.IN``. With ``turbine``,
     a DISCON.IN whose rotor radius or gearbox ratio is not the turbine's is refused
     (:func:`discon_turbine_mismatch`): the default one with :class:`PeerUnavailable`,
     a given one with :class:`ConfigurationError`.
     """
     root, lib = _rosco_package()
+    if discon is None and turbine is not None:
+        from towerwind.turbine.rosco import discon_of
+
+        discon = discon_of(turbine)
     default = discon is None
     if default:
         discon = root.parent / "Examples" / "Test_Cases" / "NREL-5MW" / "DISCON.IN"
@@ -336,7 +341,21 @@ def rosco_wind_estimate(ds: xr.Dataset, *, discon: str | Path | None = None,
     finally:
         os.chdir(cwd)
         shutil.rmtree(tmp, ignore_errors=True)
-    return np.interp(t, data[:, 0], data[:, names.index("WE_Vw")])
+    est = np.interp(t, data[:, 0], data[:, names.index("WE_Vw")])
+    if "WE_Cp" in names:
+        # the rosco interface starts ROSCO at 10 m/s and 1 rad/s whatever the record; far
+        # above rated that start can sit where ROSCO's Cp table gives C_P <= 0, and its
+        # EKF then never leaves it: a constant, not an estimate
+        cp = np.interp(t, data[:, 0], data[:, names.index("WE_Cp")])
+        stuck = float(np.mean(cp[t >= t[0] + 10.0] <= 0.0))
+        if stuck > 0.5:
+            raise PeerUnavailable(
+                f"ROSCO's EKF stayed at C_P <= 0 on {stuck:.0%} of the record and its wind did "
+                f"not move from {np.nanmedian(est):.1f} m/s (the rosco interface starts it at "
+                "10 m/s; at this record's pitch, up to "
+                f"{np.degrees(np.nanmax(pit)):.1f} deg, its Cp table gives no torque there): "
+                "no estimate to compare")
+    return est
 
 
 def rosco_performance_file(turbine: Any) -> Path | None:
