@@ -141,9 +141,35 @@ def test_a_stored_calibration_remembers_its_polars_and_warns_when_they_change():
                                                  "'static tables'.*Recalibrate"):
         model_calibration(model, static)
     # a model file from before the polars were recorded was calibrated on the static tables
+    # (and carries no BEM signature either)
     del model.meta["calibration"]["aero_polars"]
+    del model.meta["calibration"]["aero_signature"]
     with pytest.warns(PlausibilityWarning, match="made with the BEM on 'static tables'"):
         model_calibration(model, t)
     with warnings.catch_warnings():
         warnings.simplefilter("error", PlausibilityWarning)
         model_calibration(model, static)
+
+
+def test_a_calibration_made_with_another_rotor_description_is_flagged():
+    import warnings
+
+    # same fingerprint and polars, other rotor stations: the WindPACT deck and built-in
+    # differ so (C_T by 1.9 %), and their scales by 5 %; a 3 % longer chord stands in here
+    from _tower_models import one_mode_tower_model
+
+    from towerwind.estimate.pipeline import model_calibration, store_calibration
+    from towerwind.exceptions import PlausibilityWarning
+
+    t = load_turbine("windpact-1.5mw")
+    model = one_mode_tower_model()
+    store_calibration(model, {"thrust_scale": 0.948, "torque_scale": 0.943},
+                      record="s2803.outb", turbine=t)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlausibilityWarning)
+        model_calibration(model, t)
+    other = t.replace(rotor=t.rotor.replace(chord=1.03 * t.rotor.chord))
+    with pytest.warns(PlausibilityWarning, match="another description of this turbine.*C_T "
+                                                 "differs by up to"):
+        cal, source = model_calibration(model, other)
+    assert cal["thrust_scale"] == 0.948 and "another description" in source

@@ -13,14 +13,15 @@ from towerwind.exceptions import ConfigurationError, InputDataError
 
 
 def _twin(base, X, lags, coef):
-    """NumPy twin: base + sum_ij c_ij (x_i[k] - x_i[k - L_j]), past before 0 = x_i[0]."""
+    """NumPy twin: base + r_k sum_ij c_ij (x_i[k] - x_i[k - L_j]), past before 0 = x_i[0],
+    faded in over the history, r_k = min(1, (k + 1) / (max L + 1))."""
     T, m = X.shape
-    out = np.array(base, float)
+    corr = np.zeros(T)
     for i in range(m):
         for j, L in enumerate(lags):
             past = np.concatenate([np.full(L, X[0, i]), X[:T - L, i]])
-            out += coef[i, j] * (X[:, i] - past)
-    return out
+            corr += coef[i, j] * (X[:, i] - past)
+    return np.array(base, float) + np.minimum(1.0, np.arange(1, T + 1) / (max(lags) + 1)) * corr
 
 
 def _signals(T=4000, m=3, seed=0):

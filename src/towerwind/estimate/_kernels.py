@@ -1021,8 +1021,12 @@ def fused_run(const, work, om, Y, pit, qgen, U_out, F_out, flag_out):
 #   fitted without the pitch terms) is used while the mean square of input ip, high-passed
 #   (causal order-K filter b/a, K <= SWITCH_MAX_ORDER) and averaged exponentially
 #   (alpha), is above on^2, until it falls below off^2 (hysteresis).
-# work: [pos, filled, ring (m * (Lmax + 1)), z (SWITCH_MAX_ORDER), ms, active]
-# Before a signal has Lmax samples of history the missing past is the first sample.
+# work: [pos, count, ring (m * (Lmax + 1)), z (SWITCH_MAX_ORDER), ms, active]
+# Before a signal has Lmax samples of history the missing past is the first sample, and the
+# correction is faded in linearly over those Lmax + 1 samples (count = samples since the
+# start): its increments against a stale first sample are not the ones it was fitted on,
+# and right after a (re)start they carry the filter's own convergence, which its lead
+# terms would amplify (up to 6 m/s in the first second on s1401).
 
 SWITCH_MAX_ORDER = 4
 
@@ -1061,7 +1065,7 @@ def correction_step(const, work, base, x):
         if switch:
             work[ims] = -1.0  # the filter is started on the first finite sample
             work[ims + 1] = 0.0
-        work[1] = 1.0
+        work[1] = 0.0
     if switch:
         xp = x[ip]
         if math.isfinite(xp):
@@ -1088,7 +1092,10 @@ def correction_step(const, work, base, x):
             oc = ot
     for i in range(m):
         work[2 + i * H + pos] = x[i]
-    out = base
+    if work[1] < H:
+        work[1] += 1.0
+    ramp = work[1] / H
+    out = 0.0
     for i in range(m):
         xi = x[i]
         if not math.isfinite(xi):
@@ -1100,6 +1107,7 @@ def correction_step(const, work, base, x):
             past = work[2 + i * H + q]
             if math.isfinite(past):
                 out += const[oc + i * nt + j] * (xi - past)
+    out = base + ramp * out
     pos += 1
     if pos >= H:
         pos = 0

@@ -154,7 +154,11 @@ class DynamicCorrection:
 
     @staticmethod
     def increments(X: np.ndarray, lags: np.ndarray) -> np.ndarray:
-        """Design matrix (T, m * n_lags) of x_i[k] - x_i[k - L_j] (past before 0 = x_i[0])."""
+        """Design matrix (T, m * n_lags) of r_k (x_i[k] - x_i[k - L_j]).
+
+        The past before sample 0 is x_i[0], and r_k = min(1, (k + 1) / (L_max + 1)) fades
+        the correction in while its history fills, as the online kernel does.
+        """
         T, m = X.shape
         out = np.empty((T, m * lags.size))
         for i in range(m):
@@ -164,6 +168,7 @@ class DynamicCorrection:
                 past[L:] = x[:T - L]
                 past[:L] = x[0]
                 out[:, i * lags.size + j] = x - past
+        out *= np.minimum(1.0, np.arange(1, T + 1) / (int(lags.max()) + 1))[:, None]
         return out
 
     def _check_X(self, base: Any, X: Any) -> tuple[np.ndarray, np.ndarray]:

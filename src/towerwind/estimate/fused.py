@@ -160,10 +160,25 @@ class FusedEstimator:
         Fitted correction of the thrust output (inputs: the tower model's output
         channels, SI); needs ``correction``. Set by :meth:`calibrate` with
         ``dynamic=True`` when the record has ``RtAeroFxh``.
+
+    Attributes
+    ----------
+    inputs_held : bool
+        After :meth:`step`: the pitch or generator torque was NaN and its last finite
+        value was used.
+
+    Notes
+    -----
+    The dynamic corrections are faded in linearly over their longest lag (by default
+    1.6 s for the wind, 6.4 s for the thrust) after every start, restart (after a stop)
+    or :meth:`reset`, while their history fills: their lead terms would otherwise amplify
+    the filter's own first-second convergence (errors up to 5 m/s on s1401).
     """
 
     #: Run in the tower model's modal coordinates (off only to test the equivalence).
     _modal = True
+    _last_inputs = None
+    inputs_held = False
 
     def __init__(self, model: Any = None, turbine: Any = None, *,
                  surface: AeroSurface | None = None, thrust_scale: float = 1.0,
@@ -432,6 +447,8 @@ class FusedEstimator:
         the record's first sample.
         """
         self._start_pending = wind is None
+        self._last_inputs = None
+        self.inputs_held = False
         t = self.turbine_
         m = self.model_
         om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
@@ -466,11 +483,35 @@ class FusedEstimator:
         generator_torque : float (N m)
             Generator torque on the high-speed shaft.
 
+        A NaN pitch or generator torque (a dropout of those sensors) is replaced by the
+        last finite value, as :meth:`run` does, and :attr:`inputs_held` is True for
+        that step; a NaN rotor speed is "not operating". Units are not checked here,
+        only the rotor speed's range (check a record once with
+        :func:`towerwind.estimate.pipeline.check_record_plausibility`).
+
         Raises
         ------
         NotOperatingError
-            Rotor speed <= 0 (parked or idling).
+            Rotor speed <= 0 or NaN (parked or idling).
+        InputDataError
+            Rotor speed above 3x rated, a measurement of the wrong size, or a NaN pitch
+            or torque before any finite one.
         """
+        held = False
+        if pitch_deg != pitch_deg or generator_torque != generator_torque:
+            # NaN: hold the last finite value rather than let the filter go NaN for good
+            if self._last_inputs is None:
+                raise InputDataError(
+                    f"pitch_deg={pitch_deg!r}, generator_torque={generator_torque!r}: NaN "
+                    "before any finite value, nothing to hold")
+            if pitch_deg != pitch_deg:
+                pitch_deg = self._last_inputs[0]
+            if generator_torque != generator_torque:
+                generator_torque = self._last_inputs[1]
+            held = True
+        else:
+            self._last_inputs = (pitch_deg, generator_torque)
+        self.inputs_held = held
         if not rotor_speed_rpm > 0:
             # the next operating sample restarts the filter (see run)
             self._start_pending = True
@@ -499,7 +540,9 @@ class FusedEstimator:
 
     def _start(self, om: float, pit: float, qg: float) -> None:
         U0 = self.steady_wind(om, pit, qg)
+        keep = self._last_inputs, self.inputs_held  # a restart keeps what a dropout holds
         self.reset(rotor_speed=om, wind=U0, pitch=pit)
+        self._last_inputs, self.inputs_held = keep
         self._start_pending = False
 
     def run(self, ds: xr.Dataset, *, measurements: np.ndarray | None = None,

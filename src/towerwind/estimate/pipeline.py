@@ -145,7 +145,7 @@ def calibrate(surface: AeroSurface, ds: xr.Dataset, *, wind_channel: str = "RtVA
 
 
 _STORED_KEYS = ("record", "turbine", "turbine_fingerprint", "wind_reference_channel",
-                "aero_polars")
+                "aero_polars", "aero_signature")
 
 
 def store_calibration(model: Any, calibration: dict, *, record: str, turbine: str) -> None:
@@ -183,8 +183,50 @@ def store_calibration(model: Any, calibration: dict, *, record: str, turbine: st
             turbine = None
     if turbine is not None:
         extra["aero_polars"] = polar_description(turbine)
+        extra["aero_signature"] = aero_signature(turbine)
     model.meta["calibration"] = to_jsonable({**dict(calibration), "record": str(record),
                                              **extra})
+
+
+#: (tip-speed ratio, pitch deg) points of :func:`aero_signature`: inside every rotor's
+#: operating surface
+_SIGNATURE_TSR = (5.0, 7.0, 9.0)
+_SIGNATURE_PITCH_DEG = (0.0, 5.0, 10.0)
+#: a calibration's BEM scales fit another description of the rotor when its C_T and C_Q
+#: differ by more than this share of their largest value
+SIGNATURE_RTOL = 0.01
+
+
+def aero_signature(turbine: Any) -> dict[str, list[float]]:
+    """C_T and C_Q of the turbine's steady BEM at nine (tip-speed ratio, pitch) points.
+
+    Stored with a calibration: two descriptions of the same turbine (a deck and a built-in
+    YAML) can share fingerprint and polars and still differ in their rotor stations, which
+    shifts the BEM loads by several percent, and with them the right scales.
+    """
+    from towerwind import aero
+
+    lam = np.asarray(_SIGNATURE_TSR)[:, None]
+    bet = np.asarray(_SIGNATURE_PITCH_DEG)[None, :]
+    ct = np.asarray(aero.thrust_coefficient(turbine, lam, bet).values, float).ravel()
+    cq = np.asarray(aero.torque_coefficient(turbine, lam, bet).values, float).ravel()
+    return {"ct": [round(float(x), 6) for x in ct], "cq": [round(float(x), 6) for x in cq]}
+
+
+def _signature_difference(stored: Any, turbine: Any) -> str | None:
+    """How the turbine's BEM differs from the one a calibration was made with (None: same)."""
+    if not isinstance(stored, dict) or "ct" not in stored or "cq" not in stored:
+        return None  # calibrations made before round 13 carry none
+    now = aero_signature(turbine)
+    for key, label in (("ct", "C_T"), ("cq", "C_Q")):
+        a = np.asarray(stored[key], float)
+        b = np.asarray(now[key], float)
+        if a.shape != b.shape:
+            return f"{label} signature of another size"
+        d = float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(a))), 1e-9))
+        if d > SIGNATURE_RTOL:
+            return f"its {label} differs by up to {100 * d:.1f} % of its largest value"
+    return None
 
 
 def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh",
@@ -249,8 +291,25 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
                     f"{tm.source or 'tower model'} carries a calibration for turbine "
                     f"{owner!r}, not {t.name!r}" + (f": {why}" if why else ""))
         _check_calibration_polars(stored, t, tm.source or "tower model")
-        cal = Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS})
-        return cal, f"stored in the model file (calibrated on {stored.get('record', '?')})"
+        why = _signature_difference(stored.get("aero_signature"), t)
+        if why is None:
+            cal = Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS})
+            return cal, f"stored in the model file (calibrated on {stored.get('record', '?')})"
+        msg = (f"{tm.source or 'tower model'}: its calibration (k_T = "
+               f"{stored.get('thrust_scale', '?')}, k_Q = {stored.get('torque_scale', '?')}) was "
+               f"made with another description of this turbine: the steady BEM of "
+               f"{t.name!r} ({t.source or 'built-in'}) is not the one it was made with "
+               f"({why}), so its scales do not fit")
+        prov = tm.meta.get("provenance")
+        src = prov.get("source") if isinstance(prov, dict) else None
+        if not (from_source and src and Path(str(src)).is_file()):
+            warnings.warn(msg + "; give --calibration-record, or run `towerwind identify` "
+                          "with this --turbine", PlausibilityWarning, stacklevel=2)
+            cal = Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS})
+            return cal, f"stored in the model file (calibrated on {stored.get('record', '?')}; " \
+                        "made with another description of the turbine)"
+        warnings.warn(msg + f"; recalibrating on the identification record {src}",
+                      PlausibilityWarning, stacklevel=2)
     prov = tm.meta.get("provenance")
     src = prov.get("source") if isinstance(prov, dict) else None
     if from_source and src and Path(str(src)).is_file():

@@ -1,0 +1,78 @@
+"""The online API as a controller loop would call it, on an OpenFAST record.
+
+`FusedEstimator.from_model` on a model that `towerwind identify` made (and calibrated) on
+NREL5MW_U14_PRBS_s1403, stepped sample by sample over NREL5MW_U14_TIB_s1401 (at the model's
+50 Hz). Independent reference: OpenFAST's RtVAvgxh.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from towerwind.cli import app
+from towerwind.estimate.fused import FusedEstimator
+from towerwind.io import channel_si, read_record
+from towerwind.pipeline import record_at_dt
+
+pytestmark = [pytest.mark.openfast, pytest.mark.slow]
+
+
+@pytest.fixture(scope="module")
+def model_and_record(openfast_dir, tmp_path_factory):
+    d = tmp_path_factory.mktemp("online")
+    case = "NREL5MW_U14_PRBS_s1403"
+    r = CliRunner().invoke(app, ["identify", str(openfast_dir / case / f"{case}.outb"),
+                                 "--turbine", "nrel-5mw", "--out", str(d / "tower.json")])
+    assert r.exit_code == 0, r.output
+    est = FusedEstimator.from_model(d / "tower.json", "nrel-5mw")
+    case = "NREL5MW_U14_TIB_s1401"
+    ds = record_at_dt(read_record(openfast_dir / case / f"{case}.outb"), est.model_.dt)
+    return d / "tower.json", ds
+
+
+def _inputs(ds):
+    rng = np.random.default_rng(0)
+    y = channel_si(ds, "TTDspFA") + 1e-3 * rng.standard_normal(ds.sizes["time"])
+    return (y, ds["RotSpeed"].values, ds["BldPitch1"].values,
+            channel_si(ds, "GenTq"), channel_si(ds, "RtVAvgxh"))
+
+
+def test_a_started_estimator_is_right_within_its_first_second(model_and_record):
+    # started mid-record, as a controller restarting its estimator would; the dynamic
+    # correction used to amplify the filter's convergence to 4-5 m/s errors here
+    path, ds = model_and_record
+    y, om, pitch, tq, truth = _inputs(ds)
+    dt = float(ds["time"].values[1] - ds["time"].values[0])
+    for t0 in (100.0, 300.0, 500.0):
+        est = FusedEstimator.from_model(path, "nrel-5mw")
+        k0 = int(round(t0 / dt))
+        n = int(round(10.0 / dt))
+        w = np.array([est.step(y[k], om[k], pitch[k], tq[k]) for k in range(k0, k0 + n)])
+        err = np.abs(w - truth[k0:k0 + n])
+        assert err[: int(1 / dt)].max() < 2.0, (t0, err[: int(1 / dt)].max())
+        assert err.max() < 2.0, t0
+
+
+def test_a_nan_pitch_or_torque_is_held_not_spread(model_and_record):
+    # one NaN pitch and one NaN torque sample: the step loop holds the last finite value
+    # (as run() does) and stays as good as without them
+    path, ds = model_and_record
+    y, om, pitch, tq, truth = _inputs(ds)
+    t = ds["time"].values
+    pitch = pitch.copy()
+    tq = tq.copy()
+    pitch[np.searchsorted(t, 100.0)] = np.nan
+    tq[np.searchsorted(t, 200.0)] = np.nan
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    w = np.empty(t.size)
+    held = 0
+    for k in range(t.size):
+        w[k] = est.step(y[k], om[k], pitch[k], tq[k])
+        held += est.inputs_held
+    assert held == 2
+    assert np.isfinite(w).all()
+    keep = t >= 60.0
+    rmse = float(np.sqrt(np.mean((w[keep] - truth[keep]) ** 2)))
+    assert rmse < 0.40, rmse
