@@ -706,9 +706,15 @@ def run_estimators(record: xr.Dataset, turbine: Any, model: Any, *,
     require_channels(record, list(ESTIMATION_CHANNELS))
     from towerwind.estimate.pipeline import METHODS
 
-    methods = [m for m in methods if m in METHODS]
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ConfigurationError(f"unknown method(s) {unknown}; choose from {', '.join(METHODS)}")
+    methods = list(methods)
     if "fused-dyn" in methods and "dynamic_correction" not in (calibration or {}):
         methods.remove("fused-dyn")
+        warnings.warn("fused-dyn (the best method) left out: the calibration has no dynamic "
+                      "correction; make it with a tower model, calibrate_aero(record, turbine, "
+                      "model=model)", stacklevel=2)
     tm = TowerModel.load(model)
     if tm.turbine is None:
         tm.turbine = t.name

@@ -135,6 +135,31 @@ def test_a_window_too_short_for_the_low_band_gives_nan_not_an_error():
     assert np.isnan(res["x"]["coherence_low"]) and np.isfinite(res["x"]["wind_rmse_mps"])
 
 
+def test_a_short_window_warns_its_low_band_is_indicative():
+    ds = _truth_record(200.0)
+    out = xr.Dataset({"RtVAvgxh_x_est": ("time", ds["RtVAvgxh"].values + 0.1)},
+                     coords={"time": ds["time"].values})
+    with pytest.warns(UserWarning, match="one or two Welch bins"):
+        res = score(out, ds, t_min=60.0)
+    assert np.isfinite(res["x"]["coherence_low"])
+
+
+def test_a_steady_anemometer_is_named_not_called_too_short():
+    ds = _truth_record(700.0)
+    ds["Wind1VelX"] = ("time", np.full(ds.sizes["time"], 11.0), {"units": "m/s"})
+    out = xr.Dataset({"RtVAvgxh_x_est": ("time", ds["RtVAvgxh"].values + 0.1)},
+                     coords={"time": ds["time"].values})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = score(out, ds, t_min=60.0)
+    msgs = [str(w.message) for w in caught]
+    assert any(m.startswith("hub_anemometer (Wind1VelX):") and "constant" in m for m in msgs)
+    assert not any("too short" in m for m in msgs), msgs
+    assert np.isnan(res["hub_anemometer"]["wind_correlation"])
+    assert res["hub_anemometer"]["wind_bias_mps"] == pytest.approx(
+        11.0 - float(np.mean(ds["RtVAvgxh"].values[ds["time"].values >= 60.0])))
+
+
 def test_identification_names_a_gap_in_the_channels_it_uses():
     from towerwind.sysid import tower_signals
 

@@ -670,9 +670,20 @@ def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
     Ft = channel_si(ds, "RtAeroFxh") if "RtAeroFxh" in ds else None
     unresolved: set[str] = set()
 
-    def wind_scores(est, true):
-        r = wind_metrics(est, true, dt, short_record="nan")
-        unresolved.update(k for k in ("coherence_low", "coherence_mid") if not np.isfinite(r[k]))
+    def wind_scores(est, true, name):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            r = wind_metrics(est, true, dt, short_record="nan")
+        flat = [w for w in caught if "is constant" in str(w.message)]
+        for w in caught:
+            if w in flat:
+                # a steady anemometer or reference: undefined, not too short
+                warnings.warn(f"{name}: {w.message}", UserWarning, stacklevel=3)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        if not flat:
+            unresolved.update(k for k in ("coherence_low", "coherence_mid")
+                              if not np.isfinite(r[k]))
         return r
 
     for name in out.data_vars:
@@ -682,22 +693,35 @@ def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
         if name.startswith("RtVAvgxh"):
             key = name[len("RtVAvgxh"):-4].lstrip("_") or "estimate"
             if Ut is not None:
-                res.setdefault(key, {}).update(wind_scores(out[name].values[keep], Ut[keep]))
+                res.setdefault(key, {}).update(wind_scores(out[name].values[keep], Ut[keep],
+                                                           key))
         elif name.startswith("RtAeroFxh"):
             key = name[len("RtAeroFxh"):-4].lstrip("_") or "estimate"
             if Ft is not None:
                 res.setdefault(key, {}).update(thrust_metrics(out[name].values[keep], Ft[keep]))
     if Ut is not None and "Wind1VelX" in ds:
-        res["hub_anemometer"] = wind_scores(channel_si(ds, "Wind1VelX")[keep], Ut[keep])
+        res["hub_anemometer"] = wind_scores(channel_si(ds, "Wind1VelX")[keep], Ut[keep],
+                                            "hub_anemometer (Wind1VelX)")
     for k, v in out.attrs.items():
         if k.startswith("samples_per_second_"):
             m = k[len("samples_per_second_"):]
             res.setdefault(m, {})["samples_per_second"] = float(v)
+    span = float(t[keep][-1] - t[keep][0])
     if unresolved:
-        warnings.warn(f"the scored window ({float(t[keep][-1] - t[keep][0]):.0f} s) is too "
-                      f"short for {', '.join(sorted(unresolved))}: NaN (the 0.02-Hz band "
-                      "needs about 100 s)", stacklevel=2)
+        warnings.warn(f"the scored window ({span:.0f} s) is too short for "
+                      f"{', '.join(sorted(unresolved))}: NaN (the 0.02-0.1 Hz band needs "
+                      "about 40 s for one Welch bin)", stacklevel=2)
+    elif Ut is not None and span < FEW_BINS_WINDOW_S:
+        # Welch segments of a quarter of the window: below 200 s the 0.02-0.1 Hz band
+        # rests on a bin or two, and the lowest one catches the mean's leakage
+        warnings.warn(f"the scored window ({span:.0f} s) is under {FEW_BINS_WINDOW_S:.0f} s: "
+                      "coherence_low rests on one or two Welch bins, treat it as indicative",
+                      stacklevel=2)
     return res
+
+
+#: scored windows shorter than this give a coherence_low from one or two Welch bins
+FEW_BINS_WINDOW_S = 200.0
 
 
 def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
