@@ -115,3 +115,15 @@ def test_estimate_cli_scores_a_steady_wind_record(openfast_dir, model_file, wind
     m = out["methods"]["fused"]
     assert abs(m["wind_bias_mps"]) < 0.25, m
     assert m["wind_rmse_mps"] < 0.3, m
+
+
+def test_estimate_cli_on_a_parked_record_says_not_operating(openfast_dir, model_file):
+    # OpenFAST's parked free-decay run has no GenTq channel: the answer is that there is
+    # nothing to estimate, not a missing channel
+    case = "NREL5MW_freedecay_parked"
+    rec = str(openfast_dir / "modal" / case / f"{case}.outb")
+    r = CliRunner().invoke(app, ["estimate", rec, "--turbine", "nrel-5mw", "--model",
+                                 str(model_file), "--out", str(model_file.parent / "p.nc")])
+    assert r.exit_code != 0
+    msg = f"{r.output} {r.exception}"
+    assert "not operating" in msg and "GenTq" not in msg

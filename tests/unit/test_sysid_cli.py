@@ -108,3 +108,27 @@ def test_identify_command_text_output(tmp_path, order):
                                  "--method", "n4sid", "--out", str(tmp_path / "m.json")])
     assert r.exit_code == 0, r.output
     assert "wrote" in r.stdout and "mode" in r.stdout
+
+
+def test_identify_calibrates_a_record_simulated_from_a_description_file(tmp_path):
+    # the record names the YAML's turbine ("wp-copy"), which is no built-in: identify
+    # used to stop there; it now finds the file the record was simulated from
+    from towerwind.turbine import load_turbine
+    from towerwind.turbine.files import write_turbine_yaml
+
+    yml = write_turbine_yaml(load_turbine("windpact-1.5mw").replace(name="wp-copy"),
+                             tmp_path / "wp-copy.yaml")
+    rec = tmp_path / "sim.nc"
+    r = CliRunner().invoke(app, ["simulate", "--turbine", str(yml), "--wind-speed", "18",
+                                 "--ti", "0.15", "--duration", "240", "--prbs-pitch", "0.5",
+                                 "--seed", "4", "--out", str(rec)])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(app, ["identify", str(rec), "--out", str(tmp_path / "m.json")])
+    assert r.exit_code == 0, r.output
+    cal = json.loads((tmp_path / "m.json").read_text())["meta"]["calibration"]
+    assert cal["turbine"] == "wp-copy" and 0.8 < cal["thrust_scale"] < 1.2
+    # moved away, the file is gone: a note says why there is no calibration
+    yml.unlink()
+    r = CliRunner().invoke(app, ["identify", str(rec), "--out", str(tmp_path / "m2.json")])
+    assert r.exit_code == 0, r.output
+    assert "names turbine 'wp-copy', which is neither a built-in turbine nor a file" in r.output

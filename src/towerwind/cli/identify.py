@@ -106,7 +106,7 @@ def register(app: typer.Typer) -> None:
                                             t_min=t_min, t_max=t_max)
         _refuse_unusable(model, vaf_train, ds, t_min=t_min, t_max=t_max, decimate=decimate)
         calibration = None
-        tname = turbine or ds.attrs.get("turbine")
+        tname = turbine or _record_turbine(ds)
         if calibrate_ and tname and wind_channel in ds.data_vars:
             from towerwind.estimate.pipeline import store_calibration
             from towerwind.exceptions import ConfigurationError, ModelError
@@ -130,8 +130,11 @@ def register(app: typer.Typer) -> None:
                         "average); `towerwind estimate` then runs uncalibrated unless given "
                         "--calibration-record", err=True)
         elif calibrate_ and not tname:
-            typer.secho("note: no calibration stored (give --turbine to store the fused "
-                        "estimator's calibration in the model file)", err=True)
+            named = ds.attrs.get("turbine")
+            why = (f"the record names turbine {named!r}, which is neither a built-in turbine "
+                   "nor a file here" if named else "the record names no turbine")
+            typer.secho(f"note: no calibration stored: {why} (give --turbine NAME|PATH to "
+                        "store the fused estimator's calibration in the model file)", err=True)
         for w in caught:
             typer.secho(f"warning: {w.message}", fg=typer.colors.YELLOW, err=True)
         model.meta["vaf_percent"] = vaf_train
@@ -218,3 +221,19 @@ def _refuse_unusable(model, vaf, ds, *, t_min, t_max, decimate) -> None:
         "least 200-300 s of operation (120 s is the minimum accepted), with a Nyquist "
         "frequency well above the tower's first mode (lower --decimate), or check the input "
         "and output channels")
+
+
+def _record_turbine(ds) -> str | None:
+    """The turbine a record says it belongs to, if it can be loaded: its name when that is
+    a built-in or an existing file, else the description file it was simulated from."""
+    from pathlib import Path
+
+    from towerwind.turbine import BUILTIN_TURBINES
+
+    name = ds.attrs.get("turbine")
+    if name and (str(name).lower() in BUILTIN_TURBINES or Path(str(name)).is_file()):
+        return str(name)
+    src = ds.attrs.get("turbine_source")
+    if src and Path(str(src)).is_file():
+        return str(src)
+    return None

@@ -24,6 +24,7 @@ from towerwind.exceptions import (
     ConfigurationError,
     InputDataError,
     ModelError,
+    NotOperatingError,
     PlausibilityWarning,
     TurbineError,
 )
@@ -782,6 +783,13 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     bad = [m for m in methods if m not in METHODS]
     if bad:
         raise ConfigurationError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
+    if "RotSpeed" in ds:
+        om = channel_si(ds, "RotSpeed")
+        if not np.any(om[np.isfinite(om)] > 1e-3):
+            # before asking for the operating channels a parked record may not have
+            raise NotOperatingError(f"{ds.attrs.get('source', 'record')}: RotSpeed <= 0 "
+                                    "throughout: the turbine is not operating (parked or "
+                                    "idling), there is no wind to estimate from the rotor")
     t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
     surf = surface or AeroSurface.from_turbine(t)
     cal = calibration or {}

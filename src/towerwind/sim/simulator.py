@@ -15,6 +15,7 @@ import math
 import time as _time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -873,6 +874,9 @@ def simulate(turbine: Turbine | str, wind: xr.Dataset | float | None = None, *,
     ds = _to_dataset(out, t, setup, opts, field_, op, pitch_perturbation is not None)
     ds.attrs.update({
         "turbine": t.name,
+        # a deck's or YAML's name alone cannot be loaded again (identify, evaluate)
+        "turbine_source": str(Path(t.source).resolve()) if t.source and Path(t.source).is_file()
+        else "",
         "duration_s": (n_steps - 1) * dt,
         "t_start_s": float(t_start),
         "dt": dt,
