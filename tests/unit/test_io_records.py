@@ -298,3 +298,18 @@ def test_check_record_on_edited_dataset():
         check_record(ds)
     with pytest.raises(InputDataError, match="no 'time' coordinate"):
         check_record(xr.Dataset({"a": ("x", [1.0, 2.0])}))
+
+
+def test_field_units_convert_and_an_unknown_unit_names_the_file(tmp_path):
+    t = np.arange(0.0, 1.0, 0.01)
+    p = tmp_path / "field.csv"
+    np.savetxt(p, np.column_stack([t, np.full(t.size, 450.0), np.full(t.size, 36.0)]),
+               delimiter=",", header="Time_[s],TTDspFA_[mm],Wind1VelX_[km/h]", comments="")
+    ds = read_record(p)
+    assert channel_si(ds, "TTDspFA")[0] == pytest.approx(0.45)
+    assert channel_si(ds, "Wind1VelX")[0] == pytest.approx(10.0)
+    q = tmp_path / "odd.csv"
+    np.savetxt(q, np.column_stack([t, t]), delimiter=",", header="Time_[s],TTDspFA_[furlong]",
+               comments="")
+    with pytest.raises(InputDataError, match=r"odd\.csv: channel 'TTDspFA': unknown unit"):
+        channel_si(read_record(q), "TTDspFA")

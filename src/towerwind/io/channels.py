@@ -129,6 +129,18 @@ SI_CONVERSIONS: dict[str, tuple[str, float]] = {
     "kg/m^3": ("kg/m^3", 1.0),
     "Pa": ("Pa", 1.0),
     "kPa": ("Pa", 1.0e3),
+    # spellings of field data (SCADA, lidar, strain-gauge exports)
+    "mm": ("m", 1.0e-3),
+    "cm": ("m", 1.0e-2),
+    "km/h": ("m/s", 1.0 / 3.6),
+    "m/s2": ("m/s^2", 1.0),
+    "m/s²": ("m/s^2", 1.0),
+    "mm/s^2": ("m/s^2", 1.0e-3),
+    "MNm": ("N m", 1.0e6),
+    "MN m": ("N m", 1.0e6),
+    "RPM": ("rad/s", 0.10471975511965977),
+    "°": ("rad", 0.017453292519943295),
+    "degrees": ("rad", 0.017453292519943295),
 }
 """OpenFAST unit string -> (SI unit, factor) with ``value_SI = factor * value``."""
 

@@ -1078,7 +1078,10 @@ def channel_si(ds: xr.Dataset, name: str) -> np.ndarray:
             raise InputDataError(f"{src}: channel {name!r} has no 'units' attribute and is "
                                  f"not in towerwind's channel table")
         units = CHANNELS[name].units
-    _, factor = si_conversion(str(units), channel=name)
+    try:
+        _, factor = si_conversion(str(units), channel=name)
+    except InputDataError as exc:
+        raise InputDataError(f"{ds.attrs.get('source', '<dataset>')}: {exc}") from None
     values = np.asarray(ds[name].values, dtype=np.float64)
     return values * factor if factor != 1.0 else values.copy()
 
