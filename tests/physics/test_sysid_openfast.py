@@ -219,6 +219,10 @@ def test_identify_cli_on_outb_reports_structural_and_operating_modes(openfast_di
     structural = max(summary["modes_structural"], key=lambda m: m["participation"])
     operating = summary["modes_operating"]
     assert structural["damping_ratio"] < 2 * parked["matrix_pencil_zeta"]
+    # the first listed mode is the tower's first fore-aft mode, not a noise pole
+    assert summary["modes"][0]["frequency_hz"] == pytest.approx(structural["frequency_hz"])
+    assert all(m["structural"] == (m["damping_ratio"] < 0.3) for m in summary["modes_structural"]
+               if m["frequency_hz"] < 0.98 * 0.5 / (0.01 * DECIMATE))
     assert operating["input"] == "Wind1VelX"
     assert operating["frequency_hz"] == pytest.approx(oper["matrix_pencil_fn_Hz"], rel=0.03)
     assert 0.6 * oper["matrix_pencil_zeta"] < operating["damping_ratio"] < (

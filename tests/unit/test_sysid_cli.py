@@ -132,3 +132,14 @@ def test_identify_calibrates_a_record_simulated_from_a_description_file(tmp_path
     r = CliRunner().invoke(app, ["identify", str(rec), "--out", str(tmp_path / "m2.json")])
     assert r.exit_code == 0, r.output
     assert "names turbine 'wp-copy', which is neither a built-in turbine nor a file" in r.output
+
+
+def test_identify_lists_structural_modes_and_flags_noise_poles():
+    # a 0.12-Hz pole with 75 % damping (the README chain's) or one at the Nyquist
+    # frequency is no tower mode: kept in modes_structural, flagged, not in modes
+    from towerwind.cli.identify import _structural
+
+    assert _structural({"frequency_hz": 0.40, "damping_ratio": 0.019}, 25.0)
+    assert _structural({"frequency_hz": 1.30, "damping_ratio": 0.14}, 25.0)
+    assert not _structural({"frequency_hz": 0.12, "damping_ratio": 0.75}, 25.0)
+    assert not _structural({"frequency_hz": 24.9, "damping_ratio": 0.05}, 25.0)
