@@ -113,7 +113,12 @@ def register(app: typer.Typer) -> None:
             from towerwind.pipeline import calibrate_aero
             from towerwind.turbine import load_turbine
 
-            t_obj = load_turbine(tname)
+            with warnings.catch_warnings():
+                if turbine:  # identify_tower loaded it already and its warnings are shown
+                    from towerwind.turbine.openfast import TurbineWarning
+
+                    warnings.simplefilter("ignore", TurbineWarning)
+                t_obj = load_turbine(tname)
             cal_ds = ds if t_max is None else ds.sel(time=slice(None, t_max))
             try:
                 calibration = calibrate_aero(cal_ds, t_obj, t_min=t_min,
@@ -135,8 +140,14 @@ def register(app: typer.Typer) -> None:
                    "nor a file here" if named else "the record names no turbine")
             typer.secho(f"note: no calibration stored: {why} (give --turbine NAME|PATH to "
                         "store the fused estimator's calibration in the model file)", err=True)
+        shown: set[str] = set()
         for w in caught:
-            typer.secho(f"warning: {w.message}", fg=typer.colors.YELLOW, err=True)
+            text = str(w.message)
+            # a deck read twice warns twice; a dependency's deprecation is not the user's
+            if text in shown or issubclass(w.category, DeprecationWarning):
+                continue
+            shown.add(text)
+            typer.secho(f"warning: {text}", fg=typer.colors.YELLOW, err=True)
         model.meta["vaf_percent"] = vaf_train
         if operating is not None:
             model.meta["operating_modes"] = operating
