@@ -7,6 +7,8 @@ NREL5MW_U14_PRBS_s1403, stepped sample by sample over NREL5MW_U14_TIB_s1401 (at 
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from typer.testing import CliRunner
@@ -76,3 +78,23 @@ def test_a_nan_pitch_or_torque_is_held_not_spread(model_and_record):
     keep = t >= 60.0
     rmse = float(np.sqrt(np.mean((w[keep] - truth[keep]) ** 2)))
     assert rmse < 0.40, rmse
+
+
+def test_a_torque_in_kilonewton_metres_is_warned_once(model_and_record):
+    # the record path checks units; a controller loop's bare numbers are checked over
+    # the first operating steps (kN m on s1401 had given 6.7 m/s RMSE, silently)
+    from towerwind.estimate.fused import MONITOR_STEPS
+    from towerwind.exceptions import PlausibilityWarning
+
+    path, ds = model_and_record
+    y, om, pitch, tq, _ = _inputs(ds)
+    k0 = int(np.searchsorted(ds["time"].values, 100.0))
+    for scale, warned in ((1e-3, True), (1.0, False)):
+        est = FusedEstimator.from_model(path, "nrel-5mw")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for k in range(k0, k0 + MONITOR_STEPS + 100):
+                est.step(y[k], om[k], pitch[k], scale * tq[k])
+        hits = [w for w in caught if issubclass(w.category, PlausibilityWarning)
+                and "kN m given" in str(w.message)]
+        assert len(hits) == (1 if warned else 0)

@@ -49,9 +49,17 @@ from towerwind.estimate.correction import (
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import aero_block, generator_torque_lss
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
-from towerwind.exceptions import ConfigurationError, InputDataError, NotOperatingError
+from towerwind.exceptions import (
+    ConfigurationError,
+    InputDataError,
+    NotOperatingError,
+    PlausibilityWarning,
+)
 
 __all__ = ["FUSED_DEFAULTS", "FusedEstimator"]
+
+#: operating steps over which :meth:`FusedEstimator.step` checks the units once (5 s at 100 Hz)
+MONITOR_STEPS = 500
 
 _RPM = math.pi / 30.0
 _DEG = math.pi / 180.0
@@ -375,6 +383,8 @@ class FusedEstimator:
         # above this the rotor speed cannot be this turbine's (units or another machine):
         # the filter would run far off its surface and return a nonsense wind
         self._om_max_rpm = 3.0 * float(self.turbine_.controller.rated_rotor_speed_rpm)
+        self._monitor_left = MONITOR_STEPS
+        self._monitor_sums = [0.0, 0.0, 0.0]
         self._y0 = float(m.output_offset[0])
         self._yinv = 1.0 / float(m.output_scale[0])
         corr = _fitted_correction(self.correction, "correction", dt)
@@ -512,6 +522,8 @@ class FusedEstimator:
         else:
             self._last_inputs = (pitch_deg, generator_torque)
         self.inputs_held = held
+        if self._monitor_left:
+            self._monitor(rotor_speed_rpm, pitch_deg, generator_torque)
         if not rotor_speed_rpm > 0:
             # the next operating sample restarts the filter (see run)
             self._start_pending = True
@@ -537,6 +549,42 @@ class FusedEstimator:
             w[self._iy:self._iy + m.n_outputs] = (y - m.output_offset) / m.output_scale
         return kn.fused_online_step(self._oconst, w, rotor_speed_rpm * _RPM,
                                     pitch_deg * _DEG, float(generator_torque))
+
+    def _monitor(self, rpm: float, pitch_deg: float, torque: float) -> None:
+        """Unit check over the first operating steps (:data:`MONITOR_STEPS`), warned once.
+
+        A controller loop hands over bare numbers: a generator torque in kN m or a pitch
+        in radians would run the filter on a wrong torque balance, silently (kN m on
+        s1401: 6.7 m/s RMSE). The record path checks whole records instead
+        (:func:`towerwind.estimate.pipeline.check_record_plausibility`).
+        """
+        if not (rpm > 0 and rpm == rpm):
+            return
+        s = self._monitor_sums
+        s[0] += rpm
+        s[1] += torque
+        s[2] += abs(pitch_deg)
+        self._monitor_left -= 1
+        if self._monitor_left:
+            return
+        n = float(MONITOR_STEPS)
+        c = self.turbine_.controller
+        rpm_m, tq_m, pit_m = s[0] / n, s[1] / n, s[2] / n
+        if rpm_m > 0.5 * c.rated_rotor_speed_rpm and tq_m < 0.02 * c.rated_generator_torque:
+            warnings.warn(
+                f"generator_torque averaged {tq_m:.4g} over the first {MONITOR_STEPS} steps at "
+                f"{rpm_m:.3g} rpm, under 2 % of the rated {c.rated_generator_torque:.4g} N m "
+                "of an operating rotor: N m on the high-speed shaft expected (kN m given?)",
+                PlausibilityWarning, stacklevel=3)
+        elif tq_m > 3.0 * c.rated_generator_torque:
+            warnings.warn(
+                f"generator_torque averaged {tq_m:.4g} over the first {MONITOR_STEPS} steps, "
+                f"above 3x the rated {c.rated_generator_torque:.4g} N m: N m on the high-speed "
+                "shaft expected (a low-speed-shaft torque, or W?)", PlausibilityWarning,
+                stacklevel=3)
+        if pit_m > 95.0:
+            warnings.warn(f"pitch_deg averaged {pit_m:.4g} over the first {MONITOR_STEPS} steps: "
+                          "degrees expected", PlausibilityWarning, stacklevel=3)
 
     def _start(self, om: float, pit: float, qg: float) -> None:
         U0 = self.steady_wind(om, pit, qg)
