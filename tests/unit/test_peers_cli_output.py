@@ -104,3 +104,23 @@ def test_options_that_exclude_each_other_are_refused(tmp_path, extra, named):
     for option in named:
         assert option in msg
     assert not out.exists()  # refused before the work
+
+
+def test_a_peer_that_fails_on_the_record_keeps_the_other_estimates(short_5mw, tmp_path,
+                                                                   monkeypatch):
+    # found usable before the run, failed on this record (ROSCO's EKF stuck at C_P <= 0):
+    # the run used to stop with an error and lose every estimate
+    from towerwind.estimate import peers
+
+    pytest.importorskip("rosco")
+
+    def stuck(*args, **kwargs):
+        raise peers.PeerUnavailable("ROSCO's EKF stayed at C_P <= 0 on 97% of the record")
+
+    monkeypatch.setattr(peers, "rosco_wind_estimate", stuck)
+    r = CliRunner().invoke(app, _args(short_5mw, tmp_path / "e.nc"))
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout[r.stdout.index("{"):])
+    assert "stayed at C_P" in rep["baselines"]["rosco"]["unavailable"]
+    assert np.isfinite(rep["baselines"]["rotor-ekf"]["wind_rmse_mps"])
+    assert (tmp_path / "e.nc").is_file()

@@ -177,7 +177,9 @@ def register(app: typer.Typer) -> None:
                        if cal is not None else None)
             baselines = {"hub_anemometer": res.get("hub_anemometer", {}),
                          "rotor-ekf": res.get("rotor-ekf", {})}
-            baselines.update({b: res.get(b, {}) for b in dict.fromkeys(baseline or [])})
+            baselines.update({b: res.get(b) or ({"unavailable": est.attrs[f"unavailable_{b}"]}
+                                                if f"unavailable_{b}" in est.attrs else {})
+                              for b in dict.fromkeys(baseline or [])})
             report = {"methods": {m: res.get(m, {}) for m in methods},
                       "without_calibration": without,
                       "calibration_source": cal_source,
@@ -255,7 +257,6 @@ def _run_peer(name, setup, est, ds_full, turbine, surf, noise_accel, seed) -> No
     import typer
 
     from towerwind.estimate import peers
-    from towerwind.exceptions import ConfigurationError
 
     typer.secho(f"baseline {name}: running ...", err=True)
     t0 = time.perf_counter()
@@ -268,7 +269,11 @@ def _run_peer(name, setup, est, ds_full, turbine, surf, noise_accel, seed) -> No
                 ds_full, setup, surf, turbine, accel_noise=noise_accel, seed=seed,
                 performance_file=peers.rosco_performance_file(turbine))
     except peers.PeerUnavailable as e:
-        raise ConfigurationError(f"--baseline {name}: {e}") from e
+        # found usable before the run (_peer_setup), failed on this record: the other
+        # estimates are kept, the baseline is reported as unavailable with the reason
+        typer.secho(f"warning: --baseline {name}: {e}", fg=typer.colors.YELLOW, err=True)
+        est.attrs[f"unavailable_{name}"] = str(e)
+        return
     el = time.perf_counter() - t0
     tf = ds_full["time"].values
     te = est["time"].values
