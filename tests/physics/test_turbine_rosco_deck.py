@@ -84,3 +84,15 @@ def test_rosco_baseline_uses_the_decks_discon_and_says_when_its_ekf_is_stuck(dec
     assert r.exit_code == 0, r.output
     with pytest.raises(PeerUnavailable, match="stayed at C_P <= 0"):
         rosco_wind_estimate(read_record(out), turbine=t)
+
+
+def test_demo_takes_no_openfast_reference_modes_for_another_63m_rotor(deck):
+    # the 2.8-127 has the 5 MW's 63-m rotor: its demo report showed the 5 MW's OpenFAST
+    # modes next to its own; the reference is now chosen by the whole fingerprint
+    from towerwind.demo.runner import _reference_name
+
+    with pytest.warns(TurbineWarning):
+        t = load_turbine(deck)
+    assert _reference_name(t, str(deck)) is None
+    assert _reference_name(load_turbine("nrel-5mw"), "x") == "nrel-5mw"
+    assert _reference_name(load_turbine("windpact-1.5mw"), "x") == "windpact-1.5mw"

@@ -230,13 +230,19 @@ def _turbine_token(turbine: str) -> str:
 
 
 def _reference_name(turbine_obj, hint: str) -> str | None:
-    """Which built-in (and so which OpenFAST reference table) a turbine corresponds to."""
-    text = f"{hint} {turbine_obj.name} {getattr(turbine_obj, 'description', '')}".lower()
-    if "windpact" in text or "wp1.5" in text or "wp_" in text or abs(
-            turbine_obj.rotor.tip_radius - 35.0) < 0.5:
-        return "windpact-1.5mw"
-    if "5mw" in text or abs(turbine_obj.rotor.tip_radius - 63.0) < 0.5:
-        return "nrel-5mw"
+    """Which built-in (and so which OpenFAST reference table) a turbine is, physically.
+
+    By fingerprint (blades, tip radius, hub height, rated power and speed within 2 %), not
+    by name or radius alone: the NREL 2.8-127 has the 5 MW's 63-m rotor and got the 5 MW's
+    OpenFAST modes in its report.
+    """
+    from towerwind.turbine import BUILTIN_TURBINES, load_turbine
+    from towerwind.turbine.identity import fingerprint_difference, turbine_fingerprint
+
+    fp = turbine_fingerprint(turbine_obj)
+    for name in sorted(BUILTIN_TURBINES):
+        if fingerprint_difference(fp, turbine_fingerprint(load_turbine(name))) is None:
+            return name
     return None
 
 
