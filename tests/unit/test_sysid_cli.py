@@ -137,9 +137,9 @@ def test_identify_calibrates_a_record_simulated_from_a_description_file(tmp_path
 def test_identify_lists_structural_modes_and_flags_noise_poles():
     # a 0.12-Hz pole with 75 % damping (the README chain's) or one at the Nyquist
     # frequency is no tower mode: kept in modes_structural, flagged, not in modes
-    from towerwind.cli.identify import _structural
+    from towerwind.sysid.modal import is_structural
 
-    assert _structural({"frequency_hz": 0.40, "damping_ratio": 0.019}, 25.0)
-    assert _structural({"frequency_hz": 1.30, "damping_ratio": 0.14}, 25.0)
-    assert not _structural({"frequency_hz": 0.12, "damping_ratio": 0.75}, 25.0)
-    assert not _structural({"frequency_hz": 24.9, "damping_ratio": 0.05}, 25.0)
+    assert is_structural({"frequency_hz": 0.40, "damping_ratio": 0.019}, 0.02)
+    assert is_structural({"frequency_hz": 1.30, "damping_ratio": 0.14}, 0.02)
+    assert not is_structural({"frequency_hz": 0.12, "damping_ratio": 0.75}, 0.02)
+    assert not is_structural({"frequency_hz": 24.9, "damping_ratio": 0.05}, 0.02)

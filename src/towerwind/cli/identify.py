@@ -169,21 +169,20 @@ def register(app: typer.Typer) -> None:
                 plot_comparison(model, u_v, y_v, plots / f"comparison_validation_{k + 1}.png",
                                 title=f"{p.name} (validation)", t0=info_v["t_range"][0])
         oscillating = [d for d in model.modes() if d["damping_ratio"] < 1.0]
-        nyquist = 0.5 / model.dt
         summary = {
             "order": model.order,
             # the structural modes: an N4SID model of order n also has poles that only fit
             # the noise (heavily damped, or at the Nyquist frequency); they stay listed,
             # flagged, in modes_structural
             "modes": [{"frequency_hz": d["frequency_hz"], "damping_ratio": d["damping_ratio"]}
-                      for d in oscillating if _structural(d, nyquist)],
+                      for d in oscillating if d["structural"]],
             # thrust (and moment) inputs carry the aerodynamic damping force, so the modes
             # of this model are the structural ones (in operation); the operating,
             # aero-damped mode comes from a second identification with undisturbed wind
             "modes_structural": [{"frequency_hz": d["frequency_hz"],
                                   "damping_ratio": d["damping_ratio"],
                                   "participation": d["participation"],
-                                  "structural": _structural(d, nyquist)}
+                                  "structural": d["structural"]}
                                  for d in oscillating],
             "modes_operating": operating,
             "inputs": list(model.input_names),
@@ -209,18 +208,13 @@ def register(app: typer.Typer) -> None:
                 typer.echo(f"  mode {d['frequency_hz']:.4f} Hz, damping {d['damping_ratio']:.4f}")
             n_other = len(summary["modes_structural"]) - len(summary["modes"])
             if n_other:
-                typer.echo(f"  (+{n_other} noise pole(s): damping >= {MODE_DAMPING_MAX:g} or at "
-                           "the Nyquist frequency; --json lists them in modes_structural)")
+                from towerwind.sysid.modal import STRUCTURAL_DAMPING_MAX
+
+                typer.echo(f"  (+{n_other} noise pole(s): damping >= "
+                           f"{STRUCTURAL_DAMPING_MAX:g} or at the Nyquist frequency; --json "
+                           "lists them in modes_structural)")
 
 
-#: An identified mode this damped (or at the Nyquist frequency) fits the noise, not the
-#: tower: the towers' structural damping is 1-5 %, 15 % with the drivetrain or blades
-MODE_DAMPING_MAX = 0.3
-
-
-def _structural(mode: dict, nyquist_hz: float) -> bool:
-    return (mode["damping_ratio"] < MODE_DAMPING_MAX
-            and mode["frequency_hz"] < 0.98 * nyquist_hz)
 
 
 #: Below this VAF (%) on its own training record a model explains nothing of the tower.

@@ -7,6 +7,19 @@ import numpy as np
 __all__ = ["fit_free_decay", "modes_of"]
 
 
+#: An identified mode this damped, or within 2 % of the Nyquist frequency, fits the noise,
+#: not the structure: the towers' modes have 1-5 % damping (about 14 % where the
+#: drivetrain or blades couple in), the real poles of a subspace model have 100 %
+STRUCTURAL_DAMPING_MAX = 0.3
+
+
+def is_structural(mode: dict, dt: float) -> bool:
+    """Whether a mode of :func:`modes_of` can be a structural one (see
+    :data:`STRUCTURAL_DAMPING_MAX`)."""
+    return (mode["damping_ratio"] < STRUCTURAL_DAMPING_MAX
+            and mode["frequency_hz"] < 0.98 * 0.5 / dt)
+
+
 def modes_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, dt: float) -> list[dict]:
     """Natural frequency, damping ratio, shape and participation of each mode.
 
@@ -28,7 +41,9 @@ def modes_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, dt: float) -> list[dic
         ``frequency_hz`` (Hz), ``damping_ratio`` (-), ``pole`` (discrete, [re, im]),
         ``stable`` (bool), ``mode_shape`` (|C v| per output, normalised to max 1),
         ``participation`` (share of the mode in the sum over modes of its peak
-        response ``|C v w^H B| / |1 - |lambda||``, the resonant residue).
+        response ``|C v w^H B| / |1 - |lambda||``, the resonant residue), ``structural``
+        (bool, :func:`is_structural`: False for the heavily damped and Nyquist poles that
+        an identified model also has).
     """
     lam, vr = np.linalg.eig(a)
     vl = np.linalg.inv(vr)  # rows are left eigenvectors scaled so that vl @ vr = I
@@ -58,6 +73,7 @@ def modes_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, dt: float) -> list[dic
         })
     for md in modes:
         md["participation"] = md["participation"] / total if total > 0 else 0.0
+        md["structural"] = is_structural(md, dt)
     modes.sort(key=lambda d: d["frequency_hz"])
     return modes
 

@@ -483,7 +483,8 @@ class StateSpaceModel:
             "innovation_cov": arr(self.innovation_cov),
             "process_cov": arr(self.process_cov),
             "modes": [{k: v for k, v in d.items() if k in ("frequency_hz", "damping_ratio",
-                                                            "stable", "participation")}
+                                                            "stable", "participation",
+                                                            "structural")}
                       for d in self.modes()],
             "meta": to_jsonable(self.meta),
         }
