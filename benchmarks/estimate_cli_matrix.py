@@ -6,7 +6,7 @@ tower.json --json`, default method `fused`, calibration made on the model's own
 identification record) for every pair of shared NREL 5 MW records, and prints the
 metrics against RtVAvgxh / RtAeroFxh (t >= 60 s, 1 mm noise on TTDspFA).
 
-    .venv/bin/python benchmarks/estimate_cli_matrix.py      # about 2 min
+    .venv/bin/python benchmarks/estimate_cli_matrix.py      # about 30 s
 """
 
 from __future__ import annotations

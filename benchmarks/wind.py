@@ -185,7 +185,7 @@ def _statistics() -> None:
         cpu_15 = _cpu_seconds() - cpu0
         ours15 = _band_stats(mine.u.values.astype(float), 0.05, sigma, 340.2, 14.0, 340.2, sp)
         print(f"  TurbSim's case (15 x 15, 672 s, 20 Hz, class B) with towerwind: "
-              f"{mine.attrs['generation_s']:.2f} s wall, {cpu_15:.2f} s CPU; TurbSim 24.4-30.4 "
+              f"{mine.attrs['generation_s']:.2f} s wall, {cpu_15:.2f} s CPU; TurbSim 26.0-30.4 "
               "CPU s for its 14 m/s cases (README)")
         print(f"  same estimators, TurbSim NREL5MW_U14_TIB_s1401 vs towerwind (15 x 15, 672 s, "
               f"class B, dy = {sp:.2f} m):")
