@@ -147,15 +147,21 @@ class _Progress:
         self.i = 0
         self.t0 = time.perf_counter()
         self._status = None
+        self._text = ""
 
     def start(self, label: str):
         self.i += 1
         if not self.enabled:
             return None
-        self._label = f"[{self.i}/{self.n}] {label}"
+        self._text = label
         self._status = self.console.status(self._label + " ...")
         self._status.__enter__()
         return self
+
+    @property
+    def _label(self) -> str:
+        # built when shown: the OpenFAST chain learns its stage count in its first stage
+        return f"[{self.i}/{self.n}] {self._text}"
 
     def update(self, text: str) -> None:
         if self._status is not None:
@@ -593,9 +599,11 @@ def _openfast_chain(runner: _Stages, s: DemoSettings, folder: Path, turbine: str
     id_case = next((c for c in cases if c.prbs), cases[0])
     est_cases = [c for c in cases if c is not id_case] or [id_case]
     records = _record_use(found, cases, id_case, est_cases, family, turbine)
+    # read, aero, modal, inverse, BEM, identify, then estimate + evaluate per record, report
+    prog.n = 6 + 2 * len(est_cases) + 1
     for line in _record_use_lines(records):
         prog.note(line)
-    if records["skipped"]:  # shown even without progress lines: the run is partial
+    if records["skipped"] and not prog.enabled:  # the progress lines list them otherwise
         import warnings
 
         warnings.warn(f"--openfast {folder}: skipped " + "; ".join(
