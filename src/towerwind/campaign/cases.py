@@ -149,7 +149,7 @@ def prepare_model(cfg: CampaignConfig, model_dir: str | Path, *, progress: bool 
     if _is_prepared(path):
         return path
     t0 = time.perf_counter()
-    turbine = pipeline._turbine(cfg.turbine)
+    turbine = _quiet_turbine(cfg.turbine)
     rec, t_min, record_name = _identification_record(cfg, turbine)
     if cfg.model is not None:
         from towerwind.sysid import StateSpaceModel
@@ -192,9 +192,23 @@ def _grid_width(cfg: dict[str, Any], turbine: Any) -> float:
     return float(width) if width is not None else rotor_grid_width(turbine.rotor.tip_radius)
 
 
+def _quiet_turbine(turbine: Any):
+    """The campaign's turbine, without repeating the deck's warnings: the config load has
+    shown them once, and every worker would print them again."""
+    from towerwind import pipeline
+    from towerwind.turbine.openfast import TurbineWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TurbineWarning)
+        return pipeline._turbine(turbine)
+
+
 def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, *,
              nc_dir: str | None = None, key: str | None = None) -> list[dict[str, Any]]:
     """Run one case and return one row per method (plus the hub-anemometer baseline).
+
+    ``cfg["turbine"]`` may be the loaded :class:`~towerwind.turbine.Turbine` (the runner
+    passes it so, and a deck is read once); a deck's warnings are not repeated here.
 
     Parameters
     ----------
@@ -216,6 +230,15 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
         ``coherence_low``, ``coherence_mid``, ...), ``samples_per_second`` and
         ``mean_wind_mps`` of the truth.
     """
+    from towerwind.turbine.openfast import TurbineWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TurbineWarning)
+        return _run_case(spec, cfg, model_path, nc_dir=nc_dir, key=key)
+
+
+def _run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, *,
+              nc_dir: str | None, key: str | None) -> list[dict[str, Any]]:
     from towerwind import pipeline
     from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
 
