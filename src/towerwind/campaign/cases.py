@@ -194,7 +194,7 @@ def _grid_width(cfg: dict[str, Any], turbine: Any) -> float:
 
 def _quiet_turbine(turbine: Any):
     """The campaign's turbine, without repeating the deck's warnings: the config load has
-    shown them once, and every worker would print them again."""
+    shown them once."""
     from towerwind import pipeline
     from towerwind.turbine.openfast import TurbineWarning
 
@@ -208,7 +208,7 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
     """Run one case and return one row per method (plus the hub-anemometer baseline).
 
     ``cfg["turbine"]`` may be the loaded :class:`~towerwind.turbine.Turbine` (the runner
-    passes it so, and a deck is read once); a deck's warnings are not repeated here.
+    passes it so: a deck is read once, and its warnings are not repeated by every worker).
 
     Parameters
     ----------
@@ -230,15 +230,6 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
         ``coherence_low``, ``coherence_mid``, ...), ``samples_per_second`` and
         ``mean_wind_mps`` of the truth.
     """
-    from towerwind.turbine.openfast import TurbineWarning
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", TurbineWarning)
-        return _run_case(spec, cfg, model_path, nc_dir=nc_dir, key=key)
-
-
-def _run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, *,
-              nc_dir: str | None, key: str | None) -> list[dict[str, Any]]:
     from towerwind import pipeline
     from towerwind.evaluate.metrics import thrust_metrics, wind_metrics
 

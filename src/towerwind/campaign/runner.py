@@ -23,7 +23,6 @@ from __future__ import annotations
 import json
 import time
 import traceback
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -242,7 +241,9 @@ def run_campaign(
     nc_dir = str(out / "cases") if cfg.save_netcdf else None
     # the cases get the turbine loaded once, here: a deck loaded again in every worker
     # repeats its warnings there, where no filter holds (dask's threads reset them)
-    task_cfg = {**cfg_json, "turbine": _loaded_turbine(cfg.turbine)}
+    from towerwind.campaign.cases import _quiet_turbine
+
+    task_cfg = {**cfg_json, "turbine": _quiet_turbine(cfg.turbine)}
     args = [(s.model_dump(mode="json"), task_cfg, str(model_path) if model_path else None,
              nc_dir, k) for k, s in todo]
     with _Progress(len(specs), skipped, enabled=progress) as bar:
@@ -274,16 +275,6 @@ def run_campaign(
                   total=len(specs), done=done, failed=failed, errors=errors,
                   seconds=result.seconds, changed_since_previous=changed)
     return result
-
-
-def _loaded_turbine(turbine: str):
-    """The campaign's turbine as an object (its warnings were shown by the config load)."""
-    from towerwind.turbine import load_turbine
-    from towerwind.turbine.openfast import TurbineWarning
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", TurbineWarning)
-        return load_turbine(turbine)
 
 
 def _call(runner: Callable, spec: dict, cfg: dict, model: str | None, nc_dir: str | None,
