@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 
 from towerwind.cli import app
 from towerwind.estimate.fused import FusedEstimator
+from towerwind.exceptions import NotOperatingError
 from towerwind.io import channel_si, read_record
 from towerwind.pipeline import record_at_dt
 
@@ -98,3 +99,43 @@ def test_a_torque_in_kilonewton_metres_is_warned_once(model_and_record):
         hits = [w for w in caught if issubclass(w.category, PlausibilityWarning)
                 and "kN m given" in str(w.message)]
         assert len(hits) == (1 if warned else 0)
+
+
+def test_run_restarts_like_step_after_a_stop(model_and_record):
+    # a 1-s stop at 300 s: run() restarted the filter but kept the correction's state,
+    # so the fade-in after the restart was missing there (6.8 m/s error, 0.8 with step)
+    path, ds = model_and_record
+    y, om, pitch, tq, truth = _inputs(ds)
+    t = ds["time"].values
+    om = om.copy()
+    om[(t >= 300.0) & (t < 301.0)] = 0.0
+    rec = ds.copy()
+    rec["RotSpeed"] = ("time", om, ds["RotSpeed"].attrs)
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    batch = est.run(rec, measurements=y[:, None])["RtVAvgxh_fused_est"].values
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    online = np.full(t.size, np.nan)
+    for k in range(t.size):
+        try:
+            online[k] = est.step(y[k], om[k], pitch[k], tq[k])
+        except NotOperatingError:
+            pass
+    ok = np.isfinite(online)
+    np.testing.assert_allclose(batch[ok], online[ok], atol=1e-9)
+    after = (t >= 301.0) & (t < 304.0)
+    assert np.max(np.abs(batch[after] - truth[after])) < 2.0
+
+
+def test_a_parked_step_is_not_operating_whatever_its_pitch_and_torque(model_and_record):
+    # the NaN hold ran before the operating check: a parked NaN torque raised "nothing to
+    # hold", and parked values (90 deg, 0 N m) were held after the restart
+    path, ds = model_and_record
+    y, om, pitch, tq, _ = _inputs(ds)
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    with pytest.raises(NotOperatingError):
+        est.step(y[0], 0.0, 0.0, float("nan"))
+    est.step(y[1000], om[1000], pitch[1000], tq[1000])
+    with pytest.raises(NotOperatingError):
+        est.step(y[1001], 0.0, 90.0, 0.0)
+    est.step(y[1002], om[1002], float("nan"), tq[1002])
+    assert est.inputs_held and est._last_inputs[0] == pitch[1000]

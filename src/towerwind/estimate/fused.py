@@ -495,9 +495,10 @@ class FusedEstimator:
 
         A NaN pitch or generator torque (a dropout of those sensors) is replaced by the
         last finite value, as :meth:`run` does, and :attr:`inputs_held` is True for
-        that step; a NaN rotor speed is "not operating". Units are not checked here,
-        only the rotor speed's range (check a record once with
-        :func:`towerwind.estimate.pipeline.check_record_plausibility`).
+        that step; a NaN rotor speed is "not operating". The first
+        :data:`MONITOR_STEPS` operating steps check the torque's units once (warned); a
+        pitch in radians or another sample rate than the model's cannot be seen here
+        (check a record with :func:`towerwind.estimate.pipeline.check_record_plausibility`).
 
         Raises
         ------
@@ -507,6 +508,18 @@ class FusedEstimator:
             Rotor speed above 3x rated, a measurement of the wrong size, or a NaN pitch
             or torque before any finite one.
         """
+        if not rotor_speed_rpm > 0:
+            # the next operating sample restarts the filter (see run); what a parked
+            # turbine reports for pitch and torque is neither held nor checked
+            self._start_pending = True
+            self.inputs_held = False
+            raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
+                                    "needs an operating rotor (> 0 rpm)")
+        if rotor_speed_rpm > self._om_max_rpm:
+            raise InputDataError(
+                f"rotor_speed_rpm={rotor_speed_rpm!r} is above 3x the rated "
+                f"{self._om_max_rpm / 3:g} rpm of turbine {self.turbine_.name!r}: wrong units "
+                "(rpm expected) or another turbine")
         held = False
         if pitch_deg != pitch_deg or generator_torque != generator_torque:
             # NaN: hold the last finite value rather than let the filter go NaN for good
@@ -524,16 +537,6 @@ class FusedEstimator:
         self.inputs_held = held
         if self._monitor_left:
             self._monitor(rotor_speed_rpm, pitch_deg, generator_torque)
-        if not rotor_speed_rpm > 0:
-            # the next operating sample restarts the filter (see run)
-            self._start_pending = True
-            raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
-                                    "needs an operating rotor (> 0 rpm)")
-        if rotor_speed_rpm > self._om_max_rpm:
-            raise InputDataError(
-                f"rotor_speed_rpm={rotor_speed_rpm!r} is above 3x the rated "
-                f"{self._om_max_rpm / 3:g} rpm of turbine {self.turbine_.name!r}: wrong units "
-                "(rpm expected) or another turbine")
         if self._start_pending:
             self._start(rotor_speed_rpm * _RPM, pitch_deg * _DEG, float(generator_torque))
         w = self._work
@@ -553,9 +556,10 @@ class FusedEstimator:
     def _monitor(self, rpm: float, pitch_deg: float, torque: float) -> None:
         """Unit check over the first operating steps (:data:`MONITOR_STEPS`), warned once.
 
-        A controller loop hands over bare numbers: a generator torque in kN m or a pitch
-        in radians would run the filter on a wrong torque balance, silently (kN m on
-        s1401: 6.7 m/s RMSE). The record path checks whole records instead
+        A controller loop hands over bare numbers: a generator torque in kN m would run
+        the filter on a wrong torque balance, silently (6.7 m/s RMSE on s1401). A pitch in
+        radians (0-0.4) looks like a plausible pitch in degrees and is not caught; the
+        record path checks whole records
         (:func:`towerwind.estimate.pipeline.check_record_plausibility`).
         """
         if not (rpm > 0 and rpm == rpm):
@@ -647,10 +651,13 @@ class FusedEstimator:
             self.correction_.check_pitch_activity(
                 pit, float(np.median(np.diff(ds["time"].values))),
                 source=str(ds.attrs.get("source", "record")))
-            # no increments across a stop: NaN inputs are skipped by the correction
+            # no increments across a stop: NaN inputs are skipped by the correction, and
+            # each operating stretch starts it afresh (faded in again), as step does
             U[notop] = np.nan
-            U = self.correction_.predict(U, np.column_stack([U, np.where(notop, np.nan, om),
-                                                             pit]))
+            X = np.column_stack([U, np.where(notop, np.nan, om), pit])
+            Yh = _hold_dropouts(Y) if self.thrust_correction_ is not None else None
+            for a, b in zip(np.r_[0, k], np.r_[k, T], strict=True):
+                U[a:b] = self.correction_.predict(U[a:b], X[a:b])
             # thrust: calibrated BEM at the corrected wind
             Q = np.empty(T)
             kn.aero_loads_run(self._ab, np.ascontiguousarray(U), np.ascontiguousarray(om),
@@ -658,7 +665,8 @@ class FusedEstimator:
             long_name += ", dynamically corrected"
             if self.thrust_correction_ is not None:
                 # the measured channels in SI; a dropout holds the last value (no increment)
-                F = self.thrust_correction_.predict(F, _hold_dropouts(Y))
+                for a, b in zip(np.r_[0, k], np.r_[k, T], strict=True):
+                    F[a:b] = self.thrust_correction_.predict(F[a:b], Yh[a:b])
         U[notop] = np.nan
         # the thrust is the BEM thrust at the estimated wind: nothing to say while stopped
         F[notop] = np.nan
