@@ -89,6 +89,31 @@ def test_controller_from_discon_refuses_what_it_cannot_map(discon):
     with pytest.raises(TurbineError, match="missing VS_RtTq"):
         controller_from_discon({k: x for k, x in v.items() if k != "VS_RtTq"},
                                gearbox_ratio=97.0, tip_radius=63.0, dt=0.01)
-    v["PC_GS_KP"] = np.array([-0.02, 0.01, -0.01])
-    with pytest.raises(TurbineError, match="changes sign"):
+    v["PC_GS_KP"] = np.array([0.0, -0.01, -0.01])
+    with pytest.raises(TurbineError, match="starts at zero"):
         controller_from_discon(v, gearbox_ratio=97.0, tip_radius=63.0, dt=0.01)
+
+
+def test_a_gain_schedule_that_crosses_zero_is_held_where_it_does(discon):
+    # the rosco wheel's IEA-15 MW v2.2 file: KP from -1.22 to +0.04
+    v = read_discon(discon)
+    v["PC_GS_KP"] = np.array([-0.02, -0.01, 0.001])
+    c, notes = controller_from_discon(v, gearbox_ratio=97.0, tip_radius=63.0, dt=0.01)
+    np.testing.assert_allclose(c.gain_schedule_factor, [1.0, 0.5])
+    assert any("changes sign above" in n for n in notes)
+
+
+@pytest.mark.parametrize("entries,const_power,tsr", [
+    ({"VS_ControlMode": 2.0, "VS_ConstPower": 0.0}, False, True),   # >= 2.9: WSE TSR tracking
+    ({"VS_ControlMode": 1.0, "VS_ConstPower": 1.0}, True, False),   # >= 2.9: K omega^2
+    ({"VS_ControlMode": 1.0}, True, False),                         # < 2.9: constant power
+    ({"VS_ControlMode": 2.0}, False, True),                         # < 2.9: TSR, const torque
+    ({"VS_ControlMode": 0.0}, False, False),                        # < 2.9: constant torque
+])
+def test_rosco_torque_modes_of_both_file_versions(discon, entries, const_power, tsr):
+    v = {k: x for k, x in read_discon(discon).items()
+         if k not in ("VS_ControlMode", "VS_ConstPower")}
+    v.update(entries)
+    c, notes = controller_from_discon(v, gearbox_ratio=97.0, tip_radius=63.0, dt=0.01)
+    assert c.torque_mode == ("constant_power" if const_power else "constant_torque")
+    assert any("TSR tracking" in n for n in notes) == tsr

@@ -470,8 +470,12 @@ def _controller_from_rosco(v: dict[str, Any], p: Path, dt: Drivetrain,
         step = float(step)
     except (TypeError, ValueError):
         step = float(v.get("Fst", {}).get("DT", 0.01))
-    ctrl, notes = controller_from_discon(values, gearbox_ratio=dt.gearbox_ratio,
-                                         tip_radius=tip_radius, dt=step, source=str(path))
+    try:
+        ctrl, notes = controller_from_discon(values, gearbox_ratio=dt.gearbox_ratio,
+                                             tip_radius=tip_radius, dt=step, source=str(path))
+    except TurbineError as exc:
+        raise TurbineError(f"{p}: its ROSCO controller cannot be used: {exc}. "
+                           f"{_controller_hint(p)}") from None
     warnings.warn(
         f"{p}: controller read from the ROSCO DISCON.IN {path.name} (rated "
         f"{ctrl.rated_power / 1e6:g} MW at {ctrl.rated_rotor_speed_rpm:.4g} rpm, exact); "

@@ -130,8 +130,17 @@ def controller_from_discon(values: dict[str, Any], *, gearbox_ratio: float,
     if not (angles.size == kp.size == ki.size) or np.any(np.diff(angles) <= 0):
         raise TurbineError(f"{src}: PC_GS_angles / PC_GS_KP / PC_GS_KI must be equal-length "
                            "tables with increasing angles")
-    if kp[0] == 0.0 or np.any(np.sign(kp) != np.sign(kp[0])):
-        raise TurbineError(f"{src}: PC_GS_KP changes sign or is zero; cannot form a schedule")
+    if kp[0] == 0.0:
+        raise TurbineError(f"{src}: PC_GS_KP starts at zero; cannot form a schedule")
+    notes: list[str] = []
+    same = np.sign(kp) == np.sign(kp[0])
+    if not same.all():
+        # some tunings cross zero at high pitch (the rosco wheel's IEA-15 MW v2.2 file):
+        # keep the part with the first gain's sign, held constant beyond it
+        keep = max(1, int(np.flatnonzero(~same)[0]))
+        notes.append(f"PC_GS_KP changes sign above {np.degrees(angles[keep - 1]):.1f} deg; "
+                     "the schedule is held there")
+        angles, kp, ki = angles[:keep], kp[:keep], ki[:keep]
     kd = _array(values, "PC_GS_KD") if "PC_GS_KD" in values else np.zeros(1)
     tf = _array(values, "PC_GS_TF") if "PC_GS_TF" in values else np.zeros(1)
     # ROSCO: pitch = PI(reference - generator speed) with negative gains, on the HSS
@@ -139,11 +148,22 @@ def controller_from_discon(values: dict[str, Any], *, gearbox_ratio: float,
     # feathering; one LSS rad/s is N HSS rad/s.
     pitch_kp = -float(kp[0]) * n
     pitch_ki = -float(ki[0]) * n
-    pitch_kd = abs(float(kd[0])) * n
+    pitch_kd = -float(kd[0]) * n  # same sign convention as KP
+    if pitch_kd < 0.0:
+        notes.append("PC_GS_KD has the opposite sign of a damping term; set to zero")
+        pitch_kd = 0.0
     fine = float(values.get("PC_FinePit", values.get("PC_MinPit", 0.0)))
-    const_power = values.get("VS_ConstPower")
-    if const_power is None:  # ROSCO < 2.9: the torque mode said it
-        const_power = float(values.get("VS_ControlMode", 0.0)) in (2.0, 3.0)
+    mode = float(values.get("VS_ControlMode", 0.0))
+    if "VS_ConstPower" in values:
+        # ROSCO >= 2.9: 1 K omega^2, 2-4 TSR tracking (WSE, power-, torque-based); the
+        # region-3 law is its own switch
+        const_power = float(values["VS_ConstPower"]) > 0
+        tsr_tracking = mode in (2.0, 3.0, 4.0)
+    else:
+        # before 2.9 one switch said both: 0 constant torque, 1 constant power,
+        # 2 TSR tracking with constant torque, 3 TSR tracking with constant power
+        const_power = mode in (1.0, 3.0)
+        tsr_tracking = mode in (2.0, 3.0)
     tsr = float(values.get("VS_TSRopt", 0.0))
     omega_r = rated_rotor_rpm / rpm
     cut_in, cut_out = 3.0, 25.0
@@ -157,8 +177,8 @@ def controller_from_discon(values: dict[str, Any], *, gearbox_ratio: float,
     pa_tau = 0.0
     if float(values.get("PA_Mode", 0.0)) > 0 and float(values.get("PA_CornerFreq", 0.0)) > 0:
         pa_tau = 1.0 / float(values["PA_CornerFreq"])
-    notes = ["one gain-schedule factor table (from PC_GS_KP; PC_GS_KI scaled with it)"]
-    if float(values.get("VS_ControlMode", 0.0)) in (1.0, 3.0):
+    notes.insert(0, "one gain-schedule factor table (from PC_GS_KP; PC_GS_KI scaled with it)")
+    if tsr_tracking:
         notes.append("TSR tracking below rated replaced by the K omega^2 law (VS_Rgn2K)")
     for key, what in (("PS_Mode", "peak shaving"), ("SS_Mode", "set-point smoothing"),
                       ("Fl_Mode", "floating feedback"), ("IPC_ControlMode", "IPC"),
