@@ -19,6 +19,7 @@ CAMPAIGN = {"turbine": "windpact-1.5mw", "duration": 20.0, "wind_speeds": [14.0,
 
 
 def fake_case(spec, cfg, model, *, nc_dir=None, key=None):
+    json.dumps(cfg)  # a custom runner gets the JSON config (the default one a Turbine)
     return [{**spec, "measurement": cfg["measurement"], "duration_s": cfg["duration"],
              "method": "fused", "wind_rmse_mps": 0.5}]
 

@@ -241,9 +241,11 @@ def run_campaign(
     nc_dir = str(out / "cases") if cfg.save_netcdf else None
     # the cases get the turbine loaded once, here: a deck loaded again in every worker
     # repeats its warnings there, where no filter holds (dask's threads reset them)
-    from towerwind.campaign.cases import _quiet_turbine
+    from towerwind.campaign.cases import _quiet_turbine, run_case
 
-    task_cfg = {**cfg_json, "turbine": _quiet_turbine(cfg.turbine)}
+    # a custom case_runner gets the JSON config its contract promises
+    task_cfg = ({**cfg_json, "turbine": _quiet_turbine(cfg.turbine)}
+                if case_runner is run_case else cfg_json)
     args = [(s.model_dump(mode="json"), task_cfg, str(model_path) if model_path else None,
              nc_dir, k) for k, s in todo]
     with _Progress(len(specs), skipped, enabled=progress) as bar:
