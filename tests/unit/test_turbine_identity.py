@@ -218,3 +218,19 @@ def test_cli_evaluate_checks_turbine_and_field(tmp_path):
     r = run(app, ["evaluate", str(tmp_path / "est.nc"), "--out", str(tmp_path / "o4"),
                   "--turbine", "windpact-1.5mw", "--field", str(tmp_path / "fwp.nc")])
     assert r.exit_code == 0, r.exception
+
+
+def test_reading_a_deck_leaves_the_warning_filters_alone(openfast_dir):
+    # openfast-io's first read imports ORBIT, which set filterwarnings("default") for the
+    # whole process; a fresh interpreter shows it
+    import subprocess
+    import sys
+
+    fst = openfast_dir / "WP1.5MW_U14_TIB_s2401" / "input_deck" / "WP1.5MW_U14_TIB_s2401.fst"
+    code = ("import warnings\nfrom towerwind.turbine import load_turbine\n"
+            f"load_turbine({str(fst)!r})\n"
+            "print(any(f[0] == 'default' and f[2] is Warning for f in warnings.filters))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip().splitlines()[-1] == "False"

@@ -51,6 +51,14 @@ class TurbineWarning(UserWarning):
 
 
 def _read_fst(path: Path) -> dict[str, Any]:
+    # the filters are restored after the read: openfast-io's first read imports ORBIT,
+    # which calls warnings.filterwarnings("default") for the whole process (turning the
+    # libraries' deprecation notices back on and overriding the callers' filters)
+    with warnings.catch_warnings():
+        return _read_fst_unfiltered(path)
+
+
+def _read_fst_unfiltered(path: Path) -> dict[str, Any]:
     try:
         from openfast_io.FAST_reader import InputReader_OpenFAST
     except ImportError as exc:  # pragma: no cover - dependency is declared
