@@ -93,6 +93,6 @@ def test_demo_takes_no_openfast_reference_modes_for_another_63m_rotor(deck):
 
     with pytest.warns(TurbineWarning):
         t = load_turbine(deck)
-    assert _reference_name(t, str(deck)) is None
-    assert _reference_name(load_turbine("nrel-5mw"), "x") == "nrel-5mw"
-    assert _reference_name(load_turbine("windpact-1.5mw"), "x") == "windpact-1.5mw"
+    assert _reference_name(t) is None
+    assert _reference_name(load_turbine("nrel-5mw")) == "nrel-5mw"
+    assert _reference_name(load_turbine("windpact-1.5mw")) == "windpact-1.5mw"

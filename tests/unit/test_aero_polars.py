@@ -151,7 +151,7 @@ def test_a_stored_calibration_remembers_its_polars_and_warns_when_they_change():
         model_calibration(model, static)
 
 
-def test_a_calibration_made_with_another_rotor_description_is_flagged():
+def test_a_calibration_made_with_another_rotor_description_is_flagged(tmp_path):
     import warnings
 
     # same fingerprint and polars, other rotor stations: the WindPACT deck and built-in
@@ -173,3 +173,11 @@ def test_a_calibration_made_with_another_rotor_description_is_flagged():
                                                  "differs by up to"):
         cal, source = model_calibration(model, other)
     assert cal["thrust_scale"] == 0.948 and "another description" in source
+    # an identification record that cannot recalibrate (no wind reference): the stored
+    # scales are kept with the warning, not dropped for none
+    rec = tmp_path / "ident.csv"
+    rec.write_text("Time_[s],TTDspFA_[m]\n" + "".join(f"{k * 0.02},0.1\n" for k in range(500)))
+    model.meta["provenance"] = {"source": str(rec)}
+    with pytest.warns(PlausibilityWarning, match="recalibrating"):
+        cal, source = model_calibration(model, other)
+    assert cal is not None and cal["thrust_scale"] == 0.948 and "another description" in source

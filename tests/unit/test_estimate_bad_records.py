@@ -139,7 +139,8 @@ def test_a_short_window_warns_its_low_band_is_indicative():
     ds = _truth_record(200.0)
     out = xr.Dataset({"RtVAvgxh_x_est": ("time", ds["RtVAvgxh"].values + 0.1)},
                      coords={"time": ds["time"].values})
-    with pytest.warns(UserWarning, match="one or two Welch bins"):
+    # 140 s scored: 35-s segments, bins at 1/35, 2/35, 3/35 Hz in 0.02-0.1 Hz
+    with pytest.warns(UserWarning, match=r"rests on 3 Welch bin\(s\)"):
         res = score(out, ds, t_min=60.0)
     assert np.isfinite(res["x"]["coherence_low"])
 

@@ -215,8 +215,6 @@ def register(app: typer.Typer) -> None:
                            "lists them in modes_structural)")
 
 
-
-
 #: Below this VAF (%) on its own training record a model explains nothing of the tower.
 MIN_USABLE_VAF_PERCENT = 10.0
 

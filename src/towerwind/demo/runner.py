@@ -235,7 +235,7 @@ def _turbine_token(turbine: str) -> str:
     return f"{p.name}:{file_digest(p)}" if p.is_file() else turbine.lower()
 
 
-def _reference_name(turbine_obj, hint: str) -> str | None:
+def _reference_name(turbine_obj) -> str | None:
     """Which built-in (and so which OpenFAST reference table) a turbine is, physically.
 
     By fingerprint (blades, tip radius, hub height, rated power and speed within 2 %), not
@@ -327,7 +327,7 @@ def _select_turbine_cases(cases: list[OpenFastCase], turbine: str | None
     if turbine:
         from towerwind.turbine import load_turbine
 
-        family = _reference_name(load_turbine(turbine), str(turbine))
+        family = _reference_name(load_turbine(turbine))
     elif len(families) == 1:
         family = families.pop()
     elif "windpact-1.5mw" in families:
@@ -509,7 +509,7 @@ def _common_stages(runner: _Stages, settings: DemoSettings, t, token: str,
 
 def _simulated_chain(runner: _Stages, s: DemoSettings, t) -> dict[str, Any]:
     token = _turbine_token(s.turbine)
-    ref_name = _reference_name(t, s.turbine)
+    ref_name = _reference_name(t)
     res = _common_stages(runner, s, t, token, ref_name)
     # the thesis's 120-m field covers a 70-m rotor; a larger rotor gets a field that covers it
     grid_width = rotor_grid_width(t.rotor.tip_radius, minimum=s.grid_width)
@@ -595,7 +595,7 @@ def _openfast_chain(runner: _Stages, s: DemoSettings, folder: Path, turbine: str
     # records of different turbines cannot share one tower model
     cases, family = _select_turbine_cases(found, turbine)
     t, tsource = _openfast_turbine(cases, turbine, family)
-    ref_name = _reference_name(t, tsource)
+    ref_name = _reference_name(t)
     id_case = next((c for c in cases if c.prbs), cases[0])
     est_cases = [c for c in cases if c is not id_case] or [id_case]
     records = _record_use(found, cases, id_case, est_cases, family, turbine)
@@ -639,7 +639,6 @@ def _openfast_chain(runner: _Stages, s: DemoSettings, folder: Path, turbine: str
         validation=[str(c.record) for c in val], **id_kw)
     model = runner.path("identify", "model.json")
     inverse = runner.path("inverse", "inverse.npz")
-    runner.progress.n = runner.progress.i + 2 * len(est_cases) + 1
     res["tests"] = {}
     for c in est_cases:
         key = f"{digests[c.name]}:{file_digest(c.field) if c.field else ''}"

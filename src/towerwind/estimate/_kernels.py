@@ -1065,7 +1065,6 @@ def correction_step(const, work, base, x):
         if switch:
             work[ims] = -1.0  # the filter is started on the first finite sample
             work[ims + 1] = 0.0
-        work[1] = 0.0
     if switch:
         xp = x[ip]
         if math.isfinite(xp):

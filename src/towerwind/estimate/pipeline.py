@@ -277,6 +277,7 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
     tm = TowerModel.load(model)
     t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
     stored = tm.meta.get("calibration")
+    fallback: tuple[Calibration | None, str] = (None, "none")
     if isinstance(stored, dict) and stored:
         owner = stored.get("turbine")
         if owner:
@@ -303,14 +304,16 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
                f"({why}), so its scales do not fit")
         prov = tm.meta.get("provenance")
         src = prov.get("source") if isinstance(prov, dict) else None
+        # kept when no new calibration can be made: mismatched scales beat none (warned)
+        fallback = (Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS}),
+                    f"stored in the model file (calibrated on {stored.get('record', '?')}; "
+                    "made with another description of the turbine)")
         if not (from_source and src and Path(str(src)).is_file()):
             warnings.warn(msg + "; give --calibration-record, or run `towerwind identify` "
                           "with this --turbine", PlausibilityWarning, stacklevel=2)
-            cal = Calibration({k: v for k, v in stored.items() if k not in _STORED_KEYS})
-            return cal, f"stored in the model file (calibrated on {stored.get('record', '?')}; " \
-                        "made with another description of the turbine)"
-        warnings.warn(msg + f"; recalibrating on the identification record {src}",
-                      PlausibilityWarning, stacklevel=2)
+            return fallback
+        warnings.warn(msg + f"; recalibrating on the identification record {src} (else the "
+                      "stored scales are kept)", PlausibilityWarning, stacklevel=2)
     prov = tm.meta.get("provenance")
     src = prov.get("source") if isinstance(prov, dict) else None
     if from_source and src and Path(str(src)).is_file():
@@ -320,9 +323,9 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
         try:
             ds = read_record(src, nan="keep")
         except Exception:
-            return None, "none"
+            return fallback
         if wind_channel not in ds or any(ch not in ds for ch in tm.output_names):
-            return None, "none"
+            return fallback
         ds = record_at_dt(ds, tm.dt)
         try:
             with warnings.catch_warnings():
@@ -332,9 +335,9 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
         except (InputDataError, ConfigurationError, ModelError) as exc:
             warnings.warn(f"no calibration from the identification record {src}: {exc}",
                           stacklevel=2)
-            return None, "none"
+            return fallback
         return cal, f"made on the model's identification record {src}"
-    return None, "none"
+    return fallback
 
 
 def _check_calibration_polars(stored: dict, turbine: Any, source: str) -> None:
@@ -714,9 +717,14 @@ def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
                       "about 40 s for one Welch bin)", stacklevel=2)
     elif Ut is not None and span < FEW_BINS_WINDOW_S:
         # Welch segments of a quarter of the window: below 200 s the 0.02-0.1 Hz band
-        # rests on a bin or two, and the lowest one catches the mean's leakage
+        # rests on a few bins, and the lowest one catches the mean's leakage
+        from towerwind.evaluate.metrics import COHERENCE_BANDS_HZ, _default_nperseg
+
+        lo, hi = COHERENCE_BANDS_HZ["coherence_low"]
+        df = 1.0 / (_default_nperseg(int(keep.sum()), dt, lo) * dt)
+        bins = int(np.floor(hi / df + 1e-9) - np.ceil(lo / df - 1e-9) + 1)
         warnings.warn(f"the scored window ({span:.0f} s) is under {FEW_BINS_WINDOW_S:.0f} s: "
-                      "coherence_low rests on one or two Welch bins, treat it as indicative",
+                      f"coherence_low rests on {bins} Welch bin(s), treat it as indicative",
                       stacklevel=2)
     return res
 
