@@ -52,32 +52,24 @@ def test_same_values_as_the_decimal_point_file(tmp_path):
         np.testing.assert_array_equal(a[name].values, b[name].values)
 
 
-def test_mixed_decimal_points_and_commas_are_refused(tmp_path):
-    p = tmp_path / "mixed.csv"
-    p.write_text("Time;TTDspFA\n0,0;0.5\n0,01;0.6\n0,02;0.7\n")
-    with pytest.raises(InputDataError, match=r"mixed\.csv: numbers with a decimal comma "
-                                             r"\(e\.g\. '0,0'\) and with a decimal point"):
-        read_record(p)
-
-
-def test_thousands_grouping_is_refused(tmp_path):
-    p = tmp_path / "grouped.csv"
-    p.write_text("Time;RtAeroFxh\n0,0;401.086,5\n0,01;380.742,4\n0,02;363.134,1\n")
-    with pytest.raises(InputDataError, match=r"points grouping thousands \(e\.g\. '401\.086,5'\)"):
-        read_record(p)
-
-
-def test_three_digit_fractions_are_ambiguous(tmp_path):
-    p = tmp_path / "three.csv"
-    p.write_text("Time;GenPwr\n0;1,500\n1;1,502\n2;1,498\n")
-    with pytest.raises(InputDataError, match=r"thousands separator .*ambiguous"):
-        read_record(p)
-
-
-def test_decimal_commas_in_a_comma_separated_file_are_refused(tmp_path):
-    p = tmp_path / "quoted.csv"
-    p.write_text('Time,TTDspFA\n"0,0","0,5"\n"0,01","0,6"\n"0,02","0,7"\n')
-    with pytest.raises(InputDataError, match=r"comma-separated file: the comma cannot be both"):
+@pytest.mark.parametrize("name,text,match", [
+    # mixed decimal points and commas
+    ("mixed.csv", "Time;TTDspFA\n0,0;0.5\n0,01;0.6\n0,02;0.7\n",
+     r"mixed\.csv: numbers with a decimal comma \(e\.g\. '0,0'\) and with a decimal point"),
+    # thousands grouping
+    ("grouped.csv", "Time;RtAeroFxh\n0,0;401.086,5\n0,01;380.742,4\n0,02;363.134,1\n",
+     r"points grouping thousands \(e\.g\. '401\.086,5'\)"),
+    # three-digit fractions are ambiguous
+    ("three.csv", "Time;GenPwr\n0;1,500\n1;1,502\n2;1,498\n",
+     r"thousands separator .*ambiguous"),
+    # decimal commas in a comma-separated file
+    ("quoted.csv", 'Time,TTDspFA\n"0,0","0,5"\n"0,01","0,6"\n"0,02","0,7"\n',
+     r"comma-separated file: the comma cannot be both"),
+])
+def test_ambiguous_decimal_commas_are_refused(tmp_path, name, text, match):
+    p = tmp_path / name
+    p.write_text(text)
+    with pytest.raises(InputDataError, match=match):
         read_record(p)
 
 

@@ -242,14 +242,11 @@ def _reference_name(turbine_obj) -> str | None:
     by name or radius alone: the NREL 2.8-127 has the 5 MW's 63-m rotor and got the 5 MW's
     OpenFAST modes in its report.
     """
-    from towerwind.turbine import BUILTIN_TURBINES, load_turbine
-    from towerwind.turbine.identity import fingerprint_difference, turbine_fingerprint
+    from towerwind.turbine import BUILTIN_TURBINES
+    from towerwind.turbine.identity import same_turbine
 
-    fp = turbine_fingerprint(turbine_obj)
-    for name in sorted(BUILTIN_TURBINES):
-        if fingerprint_difference(fp, turbine_fingerprint(load_turbine(name))) is None:
-            return name
-    return None
+    return next((name for name in sorted(BUILTIN_TURBINES)
+                 if same_turbine(name, turbine_obj)[0]), None)
 
 
 # --------------------------------------------------------------------------- OpenFAST input

@@ -146,17 +146,6 @@ def _set_discon(text: str, key: str, value: str) -> str:
     return new
 
 
-def _discon_number(text: str, key: str) -> float | None:
-    """The number on a DISCON.IN's ``value  ! key ...`` line (None if absent or not one)."""
-    m = re.search(rf"^\s*(\S+)\s+! {re.escape(key)}\b", text, flags=re.M)
-    if m is None:
-        return None
-    try:
-        return float(m.group(1))
-    except ValueError:
-        return None
-
-
 #: Relative tolerance of the DISCON.IN-vs-turbine check (as the turbine fingerprints').
 DISCON_RTOL = 0.02
 
@@ -169,11 +158,14 @@ def discon_turbine_mismatch(discon: str | Path, turbine: Any) -> str | None:
     (the NREL-5MW DISCON on the WindPACT 1.5 MW: bias +3.6 m/s). Entries the file
     lacks are not compared.
     """
-    text = Path(discon).read_text()
+    from towerwind.turbine.rosco import read_discon
+
+    values = read_discon(discon)
     checks = (("WE_BladeRadius", "tip radius", "m", turbine.rotor.tip_radius),
               ("WE_GearboxRatio", "gearbox ratio", "", turbine.drivetrain.gearbox_ratio))
     for key, label, unit, want in checks:
-        got = _discon_number(text, key)
+        got = values.get(key)
+        got = got if isinstance(got, float) else None
         if got is not None and abs(got - want) > DISCON_RTOL * max(abs(got), abs(want)):
             return (f"its {key} is {got:g}{' ' + unit if unit else ''}, the turbine's "
                     f"{label} is {want:g}{' ' + unit if unit else ''}")
@@ -236,11 +228,13 @@ def rosco_files(discon: str | Path | None = None, turbine: Any = None
     discon = Path(discon)
     if not discon.is_file():
         raise PeerUnavailable(f"no DISCON.IN at {discon}")
-    m = re.search(r'^\s*"?([^"\s]+)"?\s+! PerfFileName', discon.read_text(), flags=re.M)
-    if m is None:
+    from towerwind.turbine.rosco import read_discon
+
+    perf_name = read_discon(discon).get("PerfFileName")
+    if not isinstance(perf_name, str) or not perf_name:
         raise InputDataError(f"{discon}: no PerfFileName entry (not a ROSCO DISCON.IN?)")
     _check_discon_turbine(discon, turbine, default)
-    perf = (discon.parent / m.group(1)).resolve()
+    perf = (discon.parent / perf_name).resolve()
     if not perf.exists():
         raise PeerUnavailable(f"{discon}: its performance file {perf} does not exist")
     return lib, discon, perf
