@@ -206,3 +206,25 @@ def test_model_file_carries_its_calibration(campaign):
     cal, source = model_calibration(model, "windpact-1.5mw", from_source=False)
     assert source.startswith("stored in the model file")
     assert cal["thrust_scale"] > 0 and "dynamic_correction" in cal
+
+
+def test_worker_warnings_reach_the_caller(campaign, tmp_path):
+    """Warnings raised inside Dask worker processes come back with the cases and are
+    re-issued once in the calling process (a worker's stderr would lose them)."""
+
+    def runner(spec, cfg, model, nc_dir=None, key=None):
+        import warnings
+
+        warnings.warn(f"worker says seed {spec['seed']} is odd" if spec["seed"] % 2
+                      else "worker says hello", RuntimeWarning, stacklevel=1)
+        return [{"wind_speed": spec["wind_speed"], "seed": spec["seed"], "method": "rls"}]
+
+    with pytest.warns(RuntimeWarning) as record:
+        res = run_campaign(campaign[0], tmp_path / "warn", workers=2, progress=False,
+                           case_runner=runner)
+    assert res.complete and res.done == 8
+    msgs = sorted(str(w.message) for w in record if w.category is RuntimeWarning)
+    assert len(msgs) == 2
+    assert msgs[0].startswith("worker says hello [4 cases")
+    assert msgs[1].startswith("worker says seed 1 is odd [4 cases")
+    assert {len(w["cases"]) for w in res.warnings} == {4}

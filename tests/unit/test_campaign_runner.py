@@ -116,3 +116,42 @@ def test_out_that_is_a_file_is_refused(tmp_path):
     assert res.exit_code != 0 and isinstance(res.exception, ConfigurationError)
     assert "--out" in str(res.exception) and "is a file" in str(res.exception)
     assert load_campaign(cfg).methods == ["fused"]
+
+
+class _CaseWarning(UserWarning):
+    pass
+
+
+def warning_case(spec, cfg, model, *, nc_dir=None, key=None):
+    import warnings
+
+    warnings.warn("calibration record is far from this case", _CaseWarning, stacklevel=1)
+    warnings.warn("calibration record is far from this case", _CaseWarning, stacklevel=1)
+    if spec["wind_speed"] > 15:
+        warnings.warn("only at 18 m/s", RuntimeWarning, stacklevel=1)
+    warnings.warn("library internals", DeprecationWarning, stacklevel=1)
+    return fake_case(spec, cfg, model)
+
+
+def test_case_warnings_are_kept_and_reported_once(tmp_path):
+    """A case's warnings are neither lost nor repeated: each distinct one is stored with its
+    case, listed in status.json with the cases that raised it, and re-issued once."""
+    out = tmp_path / "camp"
+    with pytest.warns(Warning) as record:
+        res = run_campaign(CAMPAIGN, out, workers=0, progress=False, case_runner=warning_case)
+    assert res.complete
+    mine = [w for w in record if issubclass(w.category, (_CaseWarning, RuntimeWarning))]
+    assert len(mine) == 2  # two distinct warnings, each once for the whole campaign
+    shared = next(w for w in mine if w.category is _CaseWarning)
+    assert "2 cases" in str(shared.message)
+    only18 = next(w for w in mine if w.category is RuntimeWarning)
+    assert "case " in str(only18.message) and "18" in str(only18.message)
+    assert not any(w.category is DeprecationWarning for w in record)
+    status = _status(out)
+    by_msg = {w["message"]: w for w in status["warnings"]}
+    assert len(by_msg["calibration record is far from this case"]["cases"]) == 2
+    assert len(by_msg["only at 18 m/s"]["cases"]) == 1
+    for p in (out / "cases").glob("*.json"):
+        warns = json.loads(p.read_text())["warnings"]
+        first = next(w for w in warns if w["message"].startswith("calibration"))
+        assert first["count"] == 2  # repeated inside the case: counted, stored once

@@ -253,10 +253,10 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
     if "fused" in methods and "dynamic_correction" in calibration and "fused-ekf" not in methods:
         # "fused" applies the dynamic correction; the filter without it is the ablation
         methods.append("fused-ekf")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        est = pipeline.run_estimators(rec, turbine, model_path, methods=methods,
-                                      calibration=calibration, noise=_noise(cfg), seed=seed)
+    # warnings are not silenced here: the runner records them per case and reports
+    # each distinct one once (a worker's own output would be lost or unformatted)
+    est = pipeline.run_estimators(rec, turbine, model_path, methods=methods,
+                                  calibration=calibration, noise=_noise(cfg), seed=seed)
     t = est["time"].values
     sel = t >= t_min
     dt = float(np.median(np.diff(t)))

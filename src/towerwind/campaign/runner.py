@@ -60,6 +60,9 @@ class CampaignResult:
     out_dir: Path | None = None
     #: top-level keys in which this run's configuration differs from the folder's previous
     changed: list[str] = field(default_factory=list)
+    #: distinct warnings of this run's cases: ``{"category", "message", "cases": [labels]}``
+    #: (also in ``status.json``; each is re-issued once when the run ends)
+    warnings: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def complete(self) -> bool:
@@ -228,10 +231,17 @@ def run_campaign(
     errors: dict[str, str] = {}
     t0 = time.perf_counter()
 
-    def record_ok(key: str, spec: CaseSpec, rows: list[dict[str, Any]]) -> None:
-        payload = {"key": key, "case": spec.model_dump(mode="json"), "rows": rows}
+    case_warnings: dict[tuple[str, str], list[str]] = {}
+
+    def record_ok(key: str, spec: CaseSpec,
+                  result: tuple[list[dict[str, Any]], list[dict[str, Any]]]) -> None:
+        rows, warns = result
+        payload = {"key": key, "case": spec.model_dump(mode="json"), "rows": rows,
+                   "warnings": warns}
         atomic_write_text(out / "cases" / f"{key}.json", json.dumps(payload, indent=1))
         (out / "cases" / f"{key}.error.json").unlink(missing_ok=True)
+        for w in warns:
+            case_warnings.setdefault((w["category"], w["message"]), []).append(spec.label())
 
     def record_err(key: str, spec: CaseSpec, err: str) -> None:
         errors[spec.label()] = err.strip().splitlines()[-1] if err.strip() else "error"
@@ -269,19 +279,73 @@ def run_campaign(
             rows.extend(_rows_from_file(p))
     table = pd.DataFrame(rows)
     failed = len(specs) - done
+    warn_list = [{"category": c, "message": m, "cases": labels}
+                 for (c, m), labels in case_warnings.items()]
     result = CampaignResult(table=table, done=done - skipped, failed=failed, skipped=skipped,
                             total=len(specs), errors=errors,
-                            seconds=time.perf_counter() - t0, out_dir=out, changed=changed)
+                            seconds=time.perf_counter() - t0, out_dir=out, changed=changed,
+                            warnings=warn_list)
     _write_table(out, table)
     _write_status(out, cfg_json, complete=result.complete, state="finished",
                   total=len(specs), done=done, failed=failed, errors=errors,
-                  seconds=result.seconds, changed_since_previous=changed)
+                  seconds=result.seconds, changed_since_previous=changed,
+                  warnings=warn_list)
+    _reemit_warnings(case_warnings)
     return result
 
 
+#: Distinct warnings kept per case (the rest are counted).
+MAX_CASE_WARNINGS = 20
+
+
 def _call(runner: Callable, spec: dict, cfg: dict, model: str | None, nc_dir: str | None,
-          key: str) -> list[dict[str, Any]]:
-    return runner(spec, cfg, model, nc_dir=nc_dir, key=key)
+          key: str) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Run one case; return its rows and the distinct warnings it raised.
+
+    The warnings travel back with the result: in a Dask worker they would go to the
+    worker's stderr (unformatted, or nowhere on a remote cluster), and worker threads
+    do not keep the caller's warning filters.
+    """
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rows = runner(spec, cfg, model, nc_dir=nc_dir, key=key)
+    seen: dict[tuple[str, str], dict[str, Any]] = {}
+    for w in caught:
+        cat = w.category
+        if issubclass(cat, (DeprecationWarning, PendingDeprecationWarning, ResourceWarning)):
+            continue  # hidden by Python's default filters outside __main__: not the user's
+        k = (f"{cat.__module__}.{cat.__qualname__}", str(w.message))
+        if k in seen:
+            seen[k]["count"] += 1
+        elif len(seen) < MAX_CASE_WARNINGS:
+            seen[k] = {"category": k[0], "message": k[1], "count": 1}
+    return rows, list(seen.values())
+
+
+def _warning_category(name: str) -> type[Warning]:
+    """The class a recorded warning had, or UserWarning if it cannot be imported here."""
+    import importlib
+
+    module, _, qual = name.rpartition(".")
+    try:
+        obj: Any = importlib.import_module(module)
+        for part in qual.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError, ValueError):
+        return UserWarning
+    return obj if isinstance(obj, type) and issubclass(obj, Warning) else UserWarning
+
+
+def _reemit_warnings(by_message: dict[tuple[str, str], list[str]]) -> None:
+    """Each distinct case warning once, in this process, naming how many cases raised it."""
+    import warnings
+
+    for (category, message), labels in by_message.items():
+        where = (f"case {labels[0]}" if len(labels) == 1
+                 else f"{len(labels)} cases, e.g. {labels[0]}")
+        warnings.warn(f"{message} [{where}]", _warning_category(category), stacklevel=3)
 
 
 def _run_dask(todo, args, runner, scheduler, n_workers, record_ok, record_err, bar) -> None:
@@ -308,12 +372,12 @@ def _run_dask(todo, args, runner, scheduler, n_workers, record_ok, record_err, b
         for f in as_completed(futures):
             key, spec = futures[f]
             try:
-                rows = f.result()
+                result = f.result()
             except Exception:
                 record_err(key, spec, traceback.format_exc())
                 bar.advance(ok=False)
             else:
-                record_ok(key, spec, rows)
+                record_ok(key, spec, result)
                 bar.advance(ok=True)
     finally:
         client.close()
