@@ -120,3 +120,38 @@ def test_cli_point_pitch_400_refused():
                                            (11.0, 20.46, 0.0)])
 def test_normal_operation_is_plausible(u, rpm, pitch):
     assert operating_point_warnings(WP, rotor_loads(WP, u, rpm, pitch)) == []
+
+
+def test_surface_flags_points_beyond_momentum_theory():
+    """A wide grid's high-TSR, low-pitch corner reaches C_T > 2 (momentum theory with Buhl's
+    curve ends at a = 1, C_T = 2): those points are marked, the usual grid has none."""
+    from towerwind.aero._plausibility import surface_plausibility
+
+    wide = coefficient_surface("nrel-5mw", np.linspace(2.0, 25.0, 24), np.linspace(-5.0, 30.0, 8))
+    ok = wide.plausible.values
+    np.testing.assert_array_equal(ok, wide.CT.values <= 2.0)  # C_P stays below Betz here
+    assert wide.attrs["n_implausible"] == int(np.count_nonzero(~ok)) > 0
+    assert ok[wide.tsr.values < 10.0].all() and not ok[-1, 0]
+    _, msgs = surface_plausibility(wide)
+    assert len(msgs) == 1 and "C_T up to" in msgs[0] and "beyond momentum theory" in msgs[0]
+    usual = coefficient_surface(WP, np.linspace(2.0, 14.0, 12), np.linspace(-2.0, 30.0, 8))
+    assert bool(usual.plausible.all()) and surface_plausibility(usual)[1] == []
+
+
+def test_surface_flags_a_power_coefficient_above_betz():
+    from towerwind.aero._plausibility import CP_LIMIT, surface_plausibility
+
+    s = coefficient_surface(WP, [5.0, 7.0], [0.0, 5.0])
+    s["CP"][0, 1] = 0.7
+    ok, msgs = surface_plausibility(s)
+    assert not ok[0, 1] and ok.sum() == 3
+    assert any("Betz" in m and f"{CP_LIMIT:.3f}" in m for m in msgs)
+
+
+def test_cli_surface_warns_about_implausible_points(tmp_path):
+    r = _run("aero", "surface", "--turbine", "nrel-5mw", "--tsr", "2:25:12", "--pitch",
+             "-5:10:4", "--out", str(tmp_path / "s"))
+    assert r.exit_code == 0, r.output
+    assert "beyond momentum theory" in r.output and "not physical" in r.output
+    ds = xr.open_dataset(tmp_path / "s" / "cp_ct_cq.nc")
+    assert "plausible" in ds and not bool(ds.plausible.all())

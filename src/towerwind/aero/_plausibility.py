@@ -26,6 +26,9 @@ SPEED_OF_SOUND = 340.3
 #: Momentum theory with Buhl's high-induction curve ends at C_T = 2 (a = 1).
 CT_LIMIT = 2.0
 
+#: Betz limit 16/27: no steady rotor in free flow extracts more.
+CP_LIMIT = 16.0 / 27.0
+
 
 def normal_tsr_limit(turbine: Any) -> float:
     """Highest tip-speed ratio of normal operation: rated rotor speed at cut-in wind."""
@@ -86,3 +89,43 @@ def operating_point_warnings(turbine: Any, loads: xr.Dataset) -> list[str]:
         out.append(f"C_T {_worst(ct, ct > CT_LIMIT, '.4g')} is above {CT_LIMIT:g}, beyond "
                    "momentum theory with Buhl's high-induction correction")
     return out
+
+
+def surface_plausibility(surface: xr.Dataset) -> tuple[np.ndarray, list[str]]:
+    """Which points of a C_P/C_T surface are physical, and why the others are not.
+
+    A surface is non-dimensional, so only the non-dimensional symptoms apply: C_T above
+    :data:`CT_LIMIT` (beyond momentum theory with Buhl's curve; the high-TSR, low-pitch
+    corner of wide grids) and C_P above the Betz limit :data:`CP_LIMIT`. (Tip speed and
+    Mach number depend on the evaluation wind speed, not on the coefficients.)
+
+    Parameters
+    ----------
+    surface : xarray.Dataset
+        From :func:`~towerwind.aero.coefficient_surface` (``CT``, ``CP`` on
+        ``tsr`` x ``pitch``).
+
+    Returns
+    -------
+    plausible : ndarray of bool, shape (n_tsr, n_pitch)
+    messages : list of str
+        One per symptom, naming how many points and where; empty when all are plausible.
+    """
+    ct = np.asarray(surface["CT"].values, dtype=float)
+    cp = np.asarray(surface["CP"].values, dtype=float)
+    lam = np.asarray(surface["tsr"].values, dtype=float)
+    beta = np.asarray(surface["pitch"].values, dtype=float)
+    L, B = np.meshgrid(lam, beta, indexing="ij")
+    out = []
+    checks = ((ct > CT_LIMIT, ct, "C_T", f"above {CT_LIMIT:g}, beyond momentum theory with "
+               "Buhl's high-induction correction"),
+              (cp > CP_LIMIT, cp, "C_P", f"above the Betz limit {CP_LIMIT:.3f}"))
+    bad_any = np.zeros(ct.shape, dtype=bool)
+    for bad, values, name, why in checks:
+        if np.any(bad):
+            bad_any |= bad
+            out.append(f"{name} up to {float(np.max(values[bad])):.4g} is {why} at "
+                       f"{int(np.count_nonzero(bad))} of {values.size} points (TSR "
+                       f"{L[bad].min():.3g} to {L[bad].max():.3g}, pitch {B[bad].min():.3g} "
+                       f"to {B[bad].max():.3g} deg); those points are not physical")
+    return ~bad_any, out

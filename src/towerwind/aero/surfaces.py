@@ -54,10 +54,12 @@ def coefficient_surface(turbine: Turbine | str, tsr: Any, pitch_deg: Any, *,
     -------
     xarray.Dataset
         Dims (``tsr``, ``pitch``), coordinates ``tsr`` (-) and ``pitch`` (deg);
-        variables ``CT``, ``CP``, ``CQ`` (-) and ``converged`` (bool, all
-        elements converged at that point); attributes: turbine name,
-        ``wind_speed``, air density, aero options, ``n_not_converged``,
-        ``elapsed_s``.
+        variables ``CT``, ``CP``, ``CQ`` (-), ``converged`` (bool, all
+        elements converged at that point) and ``plausible`` (bool: C_T <= 2 and
+        C_P <= Betz, :func:`towerwind.aero._plausibility.surface_plausibility`;
+        wide grids reach C_T > 2 in their high-TSR, low-pitch corner); attributes:
+        turbine name, ``wind_speed``, air density, aero options, ``n_not_converged``,
+        ``n_implausible``, ``elapsed_s``.
 
     Raises
     ------
@@ -93,6 +95,13 @@ def coefficient_surface(turbine: Turbine | str, tsr: Any, pitch_deg: Any, *,
     )
     out.attrs.update(wind_speed=u, n_not_converged=int(np.count_nonzero(~ds.converged.values)),
                      elapsed_s=elapsed)
+    from towerwind.aero._plausibility import surface_plausibility
+
+    ok, _ = surface_plausibility(out)
+    out["plausible"] = xr.DataArray(
+        ok, dims=dims, attrs={"long_name": "physical point: C_T <= 2 and C_P <= Betz "
+                              "(aero._plausibility.surface_plausibility)"})
+    out.attrs["n_implausible"] = int(np.count_nonzero(~ok))
     return out
 
 

@@ -100,6 +100,11 @@ def register(app: typer.Typer) -> None:
         state = "[green]all converged[/]" if n_bad == 0 else f"[red]{n_bad} NOT converged[/]"
         con.print(f"{t.name}: {lam.size}x{beta.size} points in {s.attrs['elapsed_s']:.3f} s, "
                   f"{state}; max C_P {cp[i, j]:.4f} at TSR {lam[i]:.3g}, pitch {beta[j]:.3g} deg")
+        from towerwind.aero._plausibility import surface_plausibility
+
+        # still written (a table's grid is the user's choice), but never silently
+        for msg in surface_plausibility(s)[1]:
+            con.print(f"[yellow]warning: {msg}[/] (variable 'plausible' in cp_ct_cq.nc)")
         for f in files:
             typer.echo(f"wrote {f}")
         if n_bad:
