@@ -101,6 +101,32 @@ def test_a_torque_in_kilonewton_metres_is_warned_once(model_and_record):
         assert len(hits) == (1 if warned else 0)
 
 
+@pytest.mark.parametrize("case", ["NREL5MW_U14_TIB_s1401", "NREL5MW_U11_TIB_s1101"])
+def test_a_pitch_in_radians_is_warned_above_rated(model_and_record, openfast_dir, case):
+    # a pitch in radians (0-0.3) looks like a small pitch in degrees; it shows where the
+    # rotor holds rated speed and torque, since there the pitch must move. U11 runs
+    # around rated, where genuine degrees must not be warned
+    from towerwind.estimate.fused import PITCH_MONITOR_BLOCKS, PITCH_MONITOR_S
+    from towerwind.exceptions import PlausibilityWarning
+
+    path, _ = model_and_record
+    est0 = FusedEstimator.from_model(path, "nrel-5mw")
+    ds = record_at_dt(read_record(openfast_dir / case / f"{case}.outb"), est0.model_.dt)
+    y, om, pitch, tq, _ = _inputs(ds)
+    k0 = int(np.searchsorted(ds["time"].values, 60.0))
+    n = int(round(PITCH_MONITOR_BLOCKS * PITCH_MONITOR_S / est0.model_.dt)) + 10
+    for radians, warned in ((True, True), (False, False)):
+        p = np.radians(pitch) if radians else pitch
+        est = FusedEstimator.from_model(path, "nrel-5mw")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for k in range(k0, min(k0 + n, om.size)):
+                est.step(y[k], om[k], p[k], tq[k])
+        hits = [w for w in caught if issubclass(w.category, PlausibilityWarning)
+                and "radians given" in str(w.message)]
+        assert len(hits) == (1 if warned else 0), (case, radians, [str(w.message) for w in hits])
+
+
 def test_run_restarts_like_step_after_a_stop(model_and_record):
     # a 1-s stop at 300 s: run() restarted the filter but kept the correction's state,
     # so the fade-in after the restart was missing there (6.8 m/s error, 0.8 with step)

@@ -61,6 +61,13 @@ __all__ = ["FUSED_DEFAULTS", "FusedEstimator"]
 #: operating steps over which :meth:`FusedEstimator.step` checks the units once (5 s at 100 Hz)
 MONITOR_STEPS = 500
 
+#: :meth:`FusedEstimator.step` watches for a pitch in radians in blocks of this many
+#: operating seconds: long enough that a rotor held at rated speed and torque has
+#: pitched beyond 1 deg
+PITCH_MONITOR_S = 60.0
+#: blocks watched at most, until one runs at rated speed and torque 90 % of the time
+PITCH_MONITOR_BLOCKS = 10
+
 _RPM = math.pi / 30.0
 _DEG = math.pi / 180.0
 
@@ -385,6 +392,10 @@ class FusedEstimator:
         self._om_max_rpm = 3.0 * float(self.turbine_.controller.rated_rotor_speed_rpm)
         self._monitor_left = MONITOR_STEPS
         self._monitor_sums = [0.0, 0.0, 0.0]
+        # [steps left in the block, steps at rated speed and torque, largest |pitch|
+        # (deg), blocks left]
+        self._pitch_watch = [max(1, round(PITCH_MONITOR_S / dt)), 0, 0.0,
+                             PITCH_MONITOR_BLOCKS - 1]
         self._y0 = float(m.output_offset[0])
         self._yinv = 1.0 / float(m.output_scale[0])
         corr = _fitted_correction(self.correction, "correction", dt)
@@ -496,9 +507,10 @@ class FusedEstimator:
         A NaN pitch or generator torque (a dropout of those sensors) is replaced by the
         last finite value, as :meth:`run` does, and :attr:`inputs_held` is True for
         that step; a NaN rotor speed is "not operating". The first
-        :data:`MONITOR_STEPS` operating steps check the torque's units once (warned); a
-        pitch in radians or another sample rate than the model's cannot be seen here
-        (check a record with :func:`towerwind.estimate.pipeline.check_record_plausibility`).
+        :data:`MONITOR_STEPS` operating steps check the torque's units once, and the
+        first stretch above rated the pitch's (both warned);
+        another sample rate than the model's cannot be seen here (check a record with
+        :func:`towerwind.estimate.pipeline.check_record_plausibility`).
 
         Raises
         ------
@@ -535,7 +547,7 @@ class FusedEstimator:
         else:
             self._last_inputs = (pitch_deg, generator_torque)
         self.inputs_held = held
-        if self._monitor_left:
+        if self._monitor_left or self._pitch_watch[0]:
             self._monitor(rotor_speed_rpm, pitch_deg, generator_torque)
         if self._start_pending:
             self._start(rotor_speed_rpm * _RPM, pitch_deg * _DEG, float(generator_torque))
@@ -558,11 +570,35 @@ class FusedEstimator:
 
         A controller loop hands over bare numbers: a generator torque in kN m would run
         the filter on a wrong torque balance, silently (6.7 m/s RMSE on s1401). A pitch in
-        radians (0-0.4) looks like a plausible pitch in degrees and is not caught; the
-        record path checks whole records
-        (:func:`towerwind.estimate.pipeline.check_record_plausibility`).
+        radians (0-0.4) looks like a plausible pitch in degrees; it shows only above rated,
+        where the pitch must move. The first block of :data:`PITCH_MONITOR_S` operating
+        seconds (of at most :data:`PITCH_MONITOR_BLOCKS`) with the rotor at rated speed and
+        torque in 90 % of its steps decides: a pitch that never exceeds 1 deg there is
+        warned (as :func:`towerwind.estimate.pipeline.check_record_plausibility` does for
+        records). On the shared OpenFAST records no 60-s window of genuine degrees would
+        be warned.
         """
         if not (rpm > 0 and rpm == rpm):
+            return
+        pw = self._pitch_watch
+        if pw[0]:
+            c = self.turbine_.controller
+            pw[0] -= 1
+            if rpm > 0.97 * c.rated_rotor_speed_rpm and torque > 0.9 * c.rated_generator_torque:
+                pw[1] += 1
+            pw[2] = max(pw[2], abs(pitch_deg))
+            if not pw[0]:
+                n = max(1, round(PITCH_MONITOR_S / self.model_.dt))
+                if pw[1] >= 0.9 * n:  # a block above rated decides, once
+                    if pw[2] < 1.0:
+                        warnings.warn(
+                            f"the rotor ran at rated speed and torque (above rated wind) for "
+                            f"{100 * pw[1] / n:.0f} % of {PITCH_MONITOR_S:g} s but pitch_deg "
+                            f"never exceeded {pw[2]:.2g}: degrees expected (radians given?)",
+                            PlausibilityWarning, stacklevel=3)
+                elif pw[3]:  # not above rated long enough to tell: watch the next block
+                    pw[:] = [n, 0, 0.0, pw[3] - 1]
+        if not self._monitor_left:
             return
         s = self._monitor_sums
         s[0] += rpm
