@@ -127,3 +127,35 @@ def test_estimate_cli_on_a_parked_record_says_not_operating(openfast_dir, model_
     assert r.exit_code != 0
     msg = f"{r.output} {r.exception}"
     assert "not operating" in msg and "GenTq" not in msg
+
+
+def test_epoch_second_times_identify_and_calibrate_like_plain_ones(openfast_dir, tmp_path):
+    # field data keeps clock time: epoch seconds (1.7e9 s, resolved to 2.4e-7 s in
+    # float64). The model's sample time and the calibration's used to differ by that
+    # rounding, so no calibration was stored and estimate ran uncalibrated (0.445 m/s)
+    import numpy as np
+    import pandas as pd
+
+    from towerwind.io import read_record
+
+    ds = read_record(_outb(openfast_dir, "NREL5MW_U14_PRBS_s1403"))
+    names = ["TTDspFA", "RotSpeed", "BldPitch1", "GenTq", "RtVAvgxh", "RtAeroFxh", "RtAeroMxh"]
+    df = pd.DataFrame({f"{n}_[{ds[n].attrs['units']}]": ds[n].values for n in names})
+    df.insert(0, "Time_[s]", ds["time"].values + 1.7e9)
+    rec = tmp_path / "s1403_epoch.parquet"
+    df.to_parquet(rec)
+    outs = {}
+    for label, data in (("epoch", str(rec)), ("plain", _outb(openfast_dir,
+                                                             "NREL5MW_U14_PRBS_s1403"))):
+        model = tmp_path / f"{label}.json"
+        r = CliRunner().invoke(app, ["identify", data, "--turbine", "nrel-5mw",
+                                     "--out", str(model), "--json"])
+        assert r.exit_code == 0, r.output
+        assert "no calibration stored" not in r.output
+        out = json.loads(r.output[r.output.index("{"):])
+        outs[label] = out
+    # the 60-s start-up cut applies to clock times too (t is re-based to the first sample)
+    assert outs["epoch"]["samples"] == outs["plain"]["samples"]
+    ke, kp = outs["epoch"]["calibration"], outs["plain"]["calibration"]
+    assert np.isclose(ke["thrust_scale"], kp["thrust_scale"], rtol=1e-6)
+    assert np.isclose(ke["torque_scale"], kp["torque_scale"], rtol=1e-6)

@@ -173,12 +173,17 @@ def test_record_warning_is_a_user_warning():
 
 # --------------------------------------------------------------------------- 4a. float time
 def test_epoch_seconds_parquet_at_100_hz(tmp_path):
+    # clock times are re-based to the first sample: at 1.7e9 s float64 resolves only
+    # 2.4e-7 s, and every interval (np.diff) would carry that rounding
     p = tmp_path / "epoch.parquet"
     pd.DataFrame({"Time": _epoch_times(), "TTDspFA": np.ones(N)}).to_parquet(p)
     ds = read_record(p)
-    assert ds.attrs["dt"] == pytest.approx(0.01, rel=1e-8)
-    assert ds["time"].values[0] == EPOCH
-    np.testing.assert_allclose(ds["time"].values - EPOCH, np.arange(N) * 0.01, atol=1e-6)
+    assert ds.attrs["dt"] == 0.01
+    np.testing.assert_array_equal(ds["time"].values, np.arange(N) * 0.01)
+    assert ds.attrs["time_offset_s"] == pytest.approx(EPOCH, abs=1e-6)
+    assert ds.attrs["time_origin"] == pd.Timestamp(EPOCH, unit="s", tz="UTC").isoformat()
+    d = np.diff(ds["time"].values)
+    assert np.abs(d - ds.attrs["dt"]).max() < 1e-14  # another record's dt compares exactly
 
 
 def test_epoch_seconds_csv_at_100_hz(tmp_path):
@@ -193,8 +198,16 @@ def test_epoch_seconds_in_memory_and_netcdf_round_trip(tmp_path):
     ds = record_from_arrays(_epoch_times(), {"TTDspFA": np.ones(N)})
     assert ds.attrs["dt"] == pytest.approx(0.01, rel=1e-8)
     assert check_record(ds) == pytest.approx(0.01, rel=1e-8)
+    assert ds["time"].values[0] == 0.0 and ds.attrs["time_offset_s"] == pytest.approx(EPOCH)
     back = read_record(write_record(ds, tmp_path / "epoch.nc"))
-    np.testing.assert_allclose(back["time"].values, ds["time"].values, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(back["time"].values, ds["time"].values, rtol=0, atol=1e-9)
+    assert back.attrs["time_offset_s"] == pytest.approx(EPOCH)
+    # an epoch-time NetCDF written elsewhere is re-based on reading as well
+    raw = ds.assign_coords(time=ds["time"].values + EPOCH)
+    raw.attrs.pop("time_offset_s")
+    raw.to_netcdf(tmp_path / "raw.nc")
+    again = read_record(tmp_path / "raw.nc")
+    assert again["time"].values[0] == 0.0 and again.attrs["dt"] == 0.01
 
 
 def test_float32_time_passes_and_is_regridded(tmp_path):

@@ -153,8 +153,24 @@ def _check_time(t: np.ndarray, source: str, rtol: float, res: float = 0.0) -> fl
     return dt
 
 
-def _regrid(t: np.ndarray) -> tuple[np.ndarray, float]:
-    """Least-squares uniform grid ``t0 + k dt`` through the given times."""
+# Times whose first sample lies beyond this (s; 11.6 days) are clock times, not times
+# since the start of a run (epoch seconds): they are stored relative to the first sample,
+# where float64 resolves them to 1e-13 s instead of 2.4e-7 s at 1.7e9 s
+_REBASE_ABOVE_S = 1e6
+# Unix times within this range (1990-2100) also get an ISO ``time_origin``
+_UNIX_RANGE_S = (6.3e8, 4.1e9)
+
+
+def _regrid(t: np.ndarray) -> tuple[np.ndarray, float, dict[str, Any]]:
+    """Least-squares uniform grid ``t0 + k dt`` through the given times.
+
+    Returns the grid, dt and the attributes to add: a clock time (first sample beyond
+    :data:`_REBASE_ABOVE_S`, e.g. epoch seconds) is re-based to start at 0, with the
+    subtracted value in ``time_offset_s`` (and ``time_origin`` as ISO 8601 UTC when it
+    reads as a Unix time). Otherwise every interval would carry the float spacing at
+    |t| (2.4e-7 s at 1.7e9 s), and a sample time compared with another record's
+    (a model's, a calibration's) would differ by it.
+    """
     t = np.asarray(t, dtype=float)
     k = np.arange(t.size, dtype=float)
     # fit on t - t[0]: exact for epoch times, where a fit on t itself loses digits
@@ -163,7 +179,22 @@ def _regrid(t: np.ndarray) -> tuple[np.ndarray, float]:
     # the first sample across a t_min boundary: snap the start to the stored one
     if abs(a) < 1e-6 * abs(dt):
         a = 0.0
-    return t[0] + (a + dt * k), float(dt)
+    t0 = float(t[0])
+    if abs(t0) > _REBASE_ABOVE_S:
+        # the fitted dt still carries the clock's rounding (the float spacing at |t| over
+        # the record's span): a decimal interval (0.01 s) within that of dt is restored,
+        # as the times cannot tell them apart
+        nice = round(dt, 9)
+        tol = max(1e-9 * abs(dt), 4.0 * _resolution(t) / max(t.size - 1, 1))
+        if abs(dt - nice) <= tol:
+            dt = nice
+        attrs: dict[str, Any] = {"time_offset_s": t0 + a}
+        if _UNIX_RANGE_S[0] <= t0 <= _UNIX_RANGE_S[1]:
+            import pandas as pd
+
+            attrs["time_origin"] = pd.Timestamp(t0 + a, unit="s", tz="UTC").isoformat()
+        return dt * k, float(dt), attrs
+    return t0 + (a + dt * k), float(dt), {}
 
 
 def _needs_regrid(dt: float, res: float, rtol: float) -> bool:
@@ -379,9 +410,10 @@ def _build(time: np.ndarray, columns: Mapping[str, np.ndarray], units: Mapping[s
     res = max(res, _resolution(time))
     time = time.astype(float)
     dt = _check_time(time, source, rtol, res)
+    rebased: dict[str, Any] = {}
     if regrid or _needs_regrid(dt, res, rtol):
         # least squares through all stored times: rounding of the endpoints alone would bias dt
-        time, dt = _regrid(time)
+        time, dt, rebased = _regrid(time)
     names = list(columns)
     wanted = _wanted(channels)
     if wanted is not None:
@@ -402,7 +434,7 @@ def _build(time: np.ndarray, columns: Mapping[str, np.ndarray], units: Mapping[s
         if count:
             counts[n] = count
         data_vars[n] = xr.Variable(("time",), v, {"units": str(units.get(n, ""))})
-    all_attrs: dict[str, Any] = {"source": source, "dt": dt}
+    all_attrs: dict[str, Any] = {"source": source, "dt": dt, **rebased}
     if origin is not None:
         all_attrs["time_origin"] = origin
     if attrs:
@@ -724,13 +756,15 @@ def _set_time(ds: xr.Dataset, source: str) -> xr.Dataset:
     dt = _check_time(t, source, _DT_RTOL_EXACT, res)
     converted = (origin is not None or raw.dtype.kind not in "iuf"
                  or not np.array_equal(t, raw))
+    rebased: dict[str, Any] = {}
     if _needs_regrid(dt, res, _DT_RTOL_EXACT):
-        t, dt = _regrid(t)
+        t, dt, rebased = _regrid(t)
         converted = True
     if converted:
         attrs = {k: v for k, v in tvar.attrs.items() if k not in ("units", "calendar")}
         attrs["units"] = "s"
         ds = ds.assign_coords(time=("time", t, attrs))
+    ds.attrs.update(rebased)
     if origin is not None:
         ds.attrs["time_origin"] = origin
     return ds
