@@ -319,7 +319,8 @@ def bem_thrust_comparison(record: xr.Dataset, turbine: Any, *, wind_channel: str
 
 
 def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
-                   wind_channel: str = "RtVAvgxh", model: Any = None) -> dict[str, Any]:
+                   wind_channel: str = "RtVAvgxh", model: Any = None,
+                   tune: tuple[str, ...] = ()) -> dict[str, Any]:
     """Calibration of the BEM surface (and the fused filter's dynamic correction) on a record.
 
     Wraps :func:`towerwind.estimate.pipeline.calibrate`; needs the wind channel,
@@ -341,6 +342,9 @@ def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
         With a tower model the fused filter is run over the record (resampled to the
         model's sample time) and its dynamic correction is fitted (used by the methods
         ``fused`` and ``fused-dyn``).
+    tune : tuple of {"rls", "augmented"}
+        With `model`, also tune these thrust estimators on the record
+        (``<method>_settings``; skipped when the model cannot hold the mean thrust).
 
     Returns
     -------
@@ -367,7 +371,7 @@ def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
         # except what says the record or its calibration looks wrong
         warnings.simplefilter("default", PlausibilityWarning)
         cal = calibrate(AeroSurface.from_turbine(t), record, wind_channel=wind_channel,
-                        t_min=t_min, turbine=t, **kw)
+                        t_min=t_min, turbine=t, tune=tune if model is not None else (), **kw)
     return dict(cal)
 
 

@@ -181,6 +181,22 @@ def test_identify_stores_the_calibration_and_estimate_uses_it(files: Path):
     out = _json(r)
     assert out["calibration_source"] == "none" and out["without_calibration"] is None
     assert out["methods"]["fused"]["wind_rmse_mps"] == pytest.approx(plain["wind_rmse_mps"])
+    # the thesis KF + RLS and the augmented KF are tuned by identify as well: the stored
+    # model gives what --calibration-record on the same record gives (before round 14 they
+    # ran untuned from the model file: 0.90 against 0.54 m/s for augmented on s1401)
+    assert {"rls_settings", "augmented_settings"} <= set(stored)
+    by = {}
+    for extra in ([], ["--calibration-record", str(files / "ident.nc")]):
+        r = runner.invoke(app, args + ["--method", "augmented", "--method", "rls",
+                                       "--out", str(files / f"est_tuned{len(extra)}.nc")]
+                          + extra)
+        assert r.exit_code == 0, r.output
+        by[len(extra)] = _json(r)
+    for m in ("rls", "augmented"):
+        assert by[0]["calibration"][f"{m}_settings"] == by[2]["calibration"][f"{m}_settings"]
+        a, b = by[0]["methods"][m], by[2]["methods"][m]
+        assert a["thrust_mean_abs_error_percent"] == pytest.approx(
+            b["thrust_mean_abs_error_percent"], rel=0.05)
 
 
 def test_estimate_calibrates_on_the_models_identification_record(files: Path):
@@ -203,9 +219,33 @@ def test_estimate_calibrates_on_the_models_identification_record(files: Path):
     assert "ident_copy.nc" in out["calibration_source"]
     assert "dynamic_correction" in out["calibration"]
     (files / "ident_copy.nc").unlink()
-    r = runner.invoke(app, args + ["--out", str(files / "e2.nc")])
+    # not silently: the missing record is named, and stderr says there is no calibration
+    with pytest.warns(UserWarning, match="ident_copy.nc' is not found.*runs uncalibrated"):
+        r = runner.invoke(app, args + ["--out", str(files / "e2.nc")])
     assert r.exit_code == 0, r.output
     assert _json(r)["calibration_source"] == "none"
+    assert "calibration: none (the model file carries none" in r.output
+
+
+def test_a_model_identified_by_a_relative_path_calibrates_from_anywhere(files: Path,
+                                                                        monkeypatch):
+    # the model stores its identification record as an absolute path: a model made with
+    # `identify ident.nc` in one directory used to lose its calibration in another
+    runner = CliRunner()
+    monkeypatch.chdir(files)
+    r = runner.invoke(app, ["identify", "ident.nc", "--t-min", "30", "--no-calibrate",
+                            "--out", "tower_rel.json"])
+    assert r.exit_code == 0, r.output
+    prov = json.loads((files / "tower_rel.json").read_text())["meta"]["provenance"]
+    assert Path(prov["source"]).is_absolute() and Path(prov["source"]).is_file()
+    other = files / "elsewhere"
+    other.mkdir(exist_ok=True)
+    monkeypatch.chdir(other)
+    r = runner.invoke(app, ["estimate", "../test.nc", "--turbine", "windpact-1.5mw",
+                            "--model", "../tower_rel.json", "--t-min", "30", "--json",
+                            "--out", "e.nc"])
+    assert r.exit_code == 0, r.output
+    assert _json(r)["calibration_source"].startswith("made on the model's identification")
 
 
 def test_online_estimator_from_a_calibrated_model_file(files: Path):

@@ -12,7 +12,7 @@ def register(app: typer.Typer) -> None:
     def estimate(
         data: Path = typer.Argument(..., help="Record (.outb/.nc/.parquet/.csv)"),
         turbine: str = typer.Option(..., "--turbine", help="Built-in name, .yaml or .fst"),
-        model: Path = typer.Option(None, "--model", help="Tower model JSON (towerwind sysid)"),
+        model: Path = typer.Option(None, "--model", help="Tower model JSON (towerwind identify)"),
         measurement: str = typer.Option(None, "--measurement",
                                         help="TTDspFA | YawBrTAxp | TwrBsMyt (must be the "
                                              "model's output; default: the model's)"),
@@ -67,6 +67,8 @@ def register(app: typer.Typer) -> None:
         json_: bool = typer.Option(False, "--json", help="Print metrics as JSON"),
     ) -> None:
         """Estimate thrust and rotor-effective wind; score against truth channels if present."""
+        import numpy as np
+
         from towerwind.cli._common import dumps
         from towerwind.estimate.inverse_aero import AeroSurface
         from towerwind.estimate.peers import PEERS
@@ -141,12 +143,26 @@ def register(app: typer.Typer) -> None:
                             noise=noise, seed=seed + 1, tune=tune)
             cal_source = f"calibration record {calibration_record}"
         elif tm is not None and not no_calibration:
+            tune = tuple(m for m in method if m in ("rls", "augmented"))
             cal, cal_source = model_calibration(tm, t, wind_channel=wind_reference,
-                                                noise=noise, seed=seed + 1, surface=surf)
+                                                noise=noise, seed=seed + 1, surface=surf,
+                                                tune=tune)
+            untuned = [m for m in tune if cal is not None and f"{m}_settings" not in cal
+                       and bool(np.all(tm.mean_observable()))]
+            if untuned:
+                typer.secho(f"note: the model's calibration holds no tuned settings for "
+                            f"{', '.join(untuned)} (a model file from before round 14): they "
+                            "run with the defaults; identify again, or give "
+                            "--calibration-record, to tune them", fg=typer.colors.YELLOW,
+                            err=True)
         if cal is not None:
             hint = (" (made anew on every run: `towerwind identify --turbine ...` stores it in "
                     "the model file)" if cal_source.startswith("made on") else "")
             typer.secho(f"calibration: {cal_source}{hint}", err=True)
+        else:
+            why = ("--no-calibration" if no_calibration else
+                   "no --model" if tm is None else "the model file carries none")
+            typer.secho(f"calibration: none ({why}; the steady BEM is used as it is)", err=True)
         if "fused-dyn" in method and (cal is None or tm is None):
             raise ConfigurationError("--method fused-dyn needs --model and a calibration with a "
                                      "dynamic correction (--calibration-record, or a model "
@@ -172,7 +188,7 @@ def register(app: typer.Typer) -> None:
             _run_peer(b, setup, est, ds_full, t, surf, noise_accel, seed)
         write_record(est, out)
         if json_:
-            res = score(est, ds, t_min=t_min)
+            res = score(est, ds, t_min=t_min, window_checked=True)  # checked before the work
             without = ({m: res.get(_uncalibrated(m) + "-uncalibrated", {}) for m in methods}
                        if cal is not None else None)
             baselines = {"hub_anemometer": res.get("hub_anemometer", {}),
@@ -187,7 +203,7 @@ def register(app: typer.Typer) -> None:
                       "calibration": dict(cal) if cal else None, "out": str(out)}
             typer.echo(dumps(report))
         else:
-            res = score(est, ds, t_min=t_min)
+            res = score(est, ds, t_min=t_min, window_checked=True)  # checked before the work
             _print_table(res, methods, cal_source, t_min, tuple(baseline or ()))
             typer.echo(f"wrote {out}")
 

@@ -37,8 +37,8 @@ def register(app: typer.Typer) -> None:
             True, "--calibrate/--no-calibrate",
             help="With a turbine (--turbine, or named by the record) and the wind channel in "
                  "the record: also calibrate the fused estimator here (BEM thrust/torque "
-                 "scales, dynamic correction) and store it in the model file, which then "
-                 "holds the whole tuned estimator"),
+                 "scales, dynamic correction; the rls and augmented settings) and store it in "
+                 "the model file, which then holds the whole tuned estimator"),
         method: str = typer.Option("pbsid", "--method",
                                    help="pbsid (closed-loop consistent, default) or n4sid"),
         out: Path = typer.Option(..., "--out", help="Model JSON to write"),
@@ -121,14 +121,17 @@ def register(app: typer.Typer) -> None:
                 t_obj = load_turbine(tname)
             cal_ds = ds if t_max is None else ds.sel(time=slice(None, t_max))
             try:
+                # the thesis KF + RLS and the augmented KF are tuned here too (about 1 s
+                # each): the model file is then the whole tuned estimator
                 calibration = calibrate_aero(cal_ds, t_obj, t_min=t_min,
-                                             wind_channel=wind_channel, model=model)
+                                             wind_channel=wind_channel, model=model,
+                                             tune=("rls", "augmented"))
             except (InputDataError, ConfigurationError, ModelError) as exc:
                 # the model is still good; only the estimator calibration is missing
                 typer.secho(f"warning: no calibration stored: {exc}", fg=typer.colors.YELLOW,
                             err=True)
             else:
-                store_calibration(model, calibration, record=str(data), turbine=t_obj)
+                store_calibration(model, calibration, record=_absolute(data), turbine=t_obj)
         elif calibrate_ and tname:
             typer.secho(f"note: no calibration stored: {data} has no wind reference channel "
                         f"{wind_channel!r} (pass --wind-channel, e.g. a lidar's rotor "
@@ -260,3 +263,11 @@ def _record_turbine(ds) -> str | None:
     if src and Path(str(src)).is_file():
         return str(src)
     return None
+
+
+def _absolute(path: Path) -> str:
+    """The record's path as stored in a model file: absolute, so it outlives the cwd."""
+    try:
+        return str(Path(path).resolve())
+    except OSError:
+        return str(path)

@@ -232,8 +232,8 @@ def _signature_difference(stored: Any, turbine: Any) -> str | None:
 
 def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh",
                       from_source: bool = True, noise: dict[str, float] | None = None,
-                      seed: int = 1, surface: AeroSurface | None = None
-                      ) -> tuple[Calibration | None, str]:
+                      seed: int = 1, surface: AeroSurface | None = None,
+                      tune: tuple[str, ...] = ()) -> tuple[Calibration | None, str]:
     """The calibration that comes with a tower model, and where it came from.
 
     In this order:
@@ -259,6 +259,9 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
         :func:`calibrate`).
     surface : AeroSurface, optional
         BEM surface for step 2 (default: computed for the turbine).
+    tune : tuple of {"rls", "augmented"}
+        Thrust estimators also tuned in step 2 (a stored calibration carries the
+        settings ``towerwind identify`` tuned).
 
     Returns
     -------
@@ -316,6 +319,16 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
                       "stored scales are kept)", PlausibilityWarning, stacklevel=2)
     prov = tm.meta.get("provenance")
     src = prov.get("source") if isinstance(prov, dict) else None
+    if from_source and src and not Path(str(src)).is_file() and fallback[0] is None \
+            and not str(src).startswith("<"):
+        # "<memory>"-style sources were never files; a named file that is gone (moved, or
+        # named relative to another directory by a model written before round 14) would
+        # otherwise leave the estimate uncalibrated without a word
+        warnings.warn(f"{tm.source or 'tower model'}: its identification record {src!r} "
+                      "is not found, so no calibration can be made from it and the estimate "
+                      "runs uncalibrated; give --calibration-record, or identify with "
+                      "--turbine to store one in the model file", PlausibilityWarning,
+                      stacklevel=2)
     if from_source and src and Path(str(src)).is_file():
         from towerwind.io import read_record
         from towerwind.pipeline import record_at_dt
@@ -331,7 +344,7 @@ def model_calibration(model: Any, turbine: Any, *, wind_channel: str = "RtVAvgxh
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 cal = calibrate(surface or AeroSurface.from_turbine(t), ds, turbine=t, model=tm,
-                                wind_channel=wind_channel, noise=noise, seed=seed)
+                                wind_channel=wind_channel, noise=noise, seed=seed, tune=tune)
         except (InputDataError, ConfigurationError, ModelError) as exc:
             warnings.warn(f"no calibration from the identification record {src}: {exc}",
                           stacklevel=2)
@@ -642,9 +655,9 @@ def check_scoring_window(ds: xr.Dataset, t_min: float, *, wind_truth: str = "RtV
         # t_min is absolute time: on a record cut from a longer one (or stamped in epoch
         # seconds) it discards nothing, and the estimators start at the first sample
         warnings.warn(
-            f"{ds.attrs.get('source', 'record')}: the record starts at t = {t[0]:.6g} s, "
+            f"{ds.attrs.get('source', 'record')}: the record starts at t = {t[0]:.10g} s, "
             f"at or after t_min = {t_min:g} s, so nothing is discarded and the estimators' "
-            f"own start-up is scored; pass t_min = {t[0] + 60:.6g} (--t-min) to skip its "
+            f"own start-up is scored; pass t_min = {t[0] + 60:.10g} (--t-min) to skip its "
             "first 60 s", stacklevel=2)
     k = t >= t_min
     span = float(t[k][-1] - t[k][0]) if k.sum() >= 2 else 0.0
@@ -657,15 +670,19 @@ def check_scoring_window(ds: xr.Dataset, t_min: float, *, wind_truth: str = "RtV
 
 
 def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
-          wind_truth: str = "RtVAvgxh") -> dict[str, dict[str, float]]:
+          wind_truth: str = "RtVAvgxh",
+          window_checked: bool = False) -> dict[str, dict[str, float]]:
     """Metrics per estimate in ``out`` (``RtVAvgxh*_est`` / ``RtAeroFxh*_est``).
 
     A window too short for a coherence band gives NaN for that band (warned), not an
-    error; a window shorter than 10 s is refused (:func:`check_scoring_window`).
+    error; a window shorter than 10 s is refused (:func:`check_scoring_window`; pass
+    ``window_checked=True`` when the caller has already run it on ``ds``, so that its
+    warnings are not repeated).
     """
     from towerwind.io import channel_si
 
-    check_scoring_window(ds, t_min, wind_truth=wind_truth)
+    if not window_checked:
+        check_scoring_window(ds, t_min, wind_truth=wind_truth)
     t = ds["time"].values
     keep = t >= t_min
     dt = float(np.median(np.diff(t)))

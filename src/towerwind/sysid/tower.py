@@ -301,7 +301,7 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
         tname = str(ds.attrs["turbine"])
         cands = candidate_fingerprints(tname)
         tfp = cands[0] if len(cands) == 1 else None
-    meta = {"provenance": {"source": info["source"], "channels":
+    meta = {"provenance": {"source": _absolute_source(info["source"]), "channels":
                            {"input": info["input"], "output": info["output"]},
                            "t_range": info["t_range"], "decimate": int(decimate),
                            "turbine": str(tname) if tname is not None else None,
@@ -443,3 +443,18 @@ def operating_modes(data: str | Path | xr.Dataset, structural: StateSpaceModel, 
     return {"frequency_hz": d["frequency_hz"], "damping_ratio": d["damping_ratio"],
             "participation": d["participation"], "input": wind_channel, "method": "n4sid",
             "order": model.order}
+
+
+def _absolute_source(source: str) -> str:
+    """A record's source as an absolute path when it names a file (else as given).
+
+    The model file outlives the working directory it was made in: ``towerwind estimate``
+    finds the identification record by this path to calibrate on it.
+    """
+    from pathlib import Path
+
+    p = Path(source)
+    try:
+        return str(p.resolve()) if p.is_file() else source
+    except OSError:
+        return source
