@@ -187,3 +187,56 @@ def test_a_calibration_on_a_record_with_implausible_units_is_refused():
     ds["RtVAvgxh"] = ("time", np.full(ds.sizes["time"], 14.0), {"units": "m/s"})
     with pytest.raises(InputDataError, match="calibration refused: .*pitch in radians"):
         calibrate(None, ds, turbine=T5, t_min=0.0)
+
+
+def test_a_torque_in_kilonewton_metres_labelled_newton_metres_is_refused():
+    # 1000x too small a generator torque looks like a light load; against the power it is
+    # a units error (through the CLI it gave 6.8 m/s RMSE, silently)
+    ds = _record(genpwr_kw=5000.0)
+    ds["GenTq"] = ("time", ds["GenTq"].values, {"units": "Nm"})  # kN m values
+    with pytest.raises(InputDataError, match="GenTq is in other units than its label says"):
+        check_record_plausibility(ds, T5)
+    ds = ds.drop_vars("GenPwr")  # no power to compare with: the rotor near rated tells
+    with pytest.warns(PlausibilityWarning, match="kN m labelled N m"):
+        check_record_plausibility(ds, T5)
+    ds = _record(genpwr_kw=5000.0)
+    ds["GenPwr"] = ("time", ds["GenPwr"].values, {"units": "W"})  # kW values
+    with pytest.raises(InputDataError, match="GenPwr is .*GenPwr is in other units"):
+        check_record_plausibility(ds, T5)
+
+
+@pytest.mark.parametrize("name, values, unit, match", [
+    ("RtAeroFxh", 462.0, "N", "RtAeroFxh averages 462 N.*kN labelled N"),
+    ("RtAeroMxh", 4130.0, "N-m", "RtAeroMxh averages 4130 N m"),
+    ("RtAeroFxh", 4.62e8, "N", "RtAeroFxh averages"),
+    ("Wind1VelX", 14.0 * 3.6, "m/s", "over twice the cut-out|Wind1VelX is 3.6x RtVAvgxh"),
+    ("RtVAvgxh", 14.0 / 3.6, "m/s", "Wind1VelX is 3.6x RtVAvgxh"),
+])
+def test_truth_channels_in_the_wrong_units_are_refused(name, values, unit, match):
+    # they only score the estimates, but scored in the wrong units the scores are nonsense
+    # (a thrust in kN labelled N gave a thrust error of 101 031 %)
+    ds = _record(genpwr_kw=5000.0)
+    n = ds.sizes["time"]
+    ok = {"RtAeroFxh": (462e3, "N"), "RtAeroMxh": (4.13e6, "N-m"), "Wind1VelX": (14.0, "m/s"),
+          "RtVAvgxh": (14.0, "m/s")}
+    for k, (v, u) in ok.items():
+        ds[k] = ("time", np.full(n, v), {"units": u})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_record_plausibility(ds, T5)
+    ds[name] = ("time", np.full(n, values), {"units": unit})
+    with pytest.raises(InputDataError, match=match):
+        check_record_plausibility(ds, T5)
+
+
+def test_truth_loads_of_a_parked_rotor_are_not_bounded():
+    ds = _record(rpm=0.0, gentq_knm=0.0, genpwr_kw=0.0)
+    ds["RtAeroFxh"] = ("time", np.full(ds.sizes["time"], 2.0e3), {"units": "N"})
+    check_record_plausibility(ds, T5)
+
+
+def test_a_tower_channel_a_thousand_times_too_small_is_refused():
+    ds = _record()
+    ds["TTDspFA"] = ("time", ds["TTDspFA"].values, {"units": "mm"})  # m values
+    with pytest.raises(InputDataError, match="TTDspFA averages .*m labelled mm"):
+        check_record_plausibility(ds, T5, _model())

@@ -420,6 +420,8 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
                     f"{c.rated_rotor_speed_rpm:g} rpm of turbine {turbine.name!r}: a record of "
                     "another turbine, or wrong units (RotSpeed is in rpm)?")
         _check_rotor_speed_units(ds, turbine, om, operating, src)
+        _check_generator_load_units(ds, turbine, om, operating, src)
+    _check_truth_units(ds, turbine, src)
     for name, rated, unit, scale in (("GenPwr", c.rated_power, "kW", 1e-3),
                                      ("GenTq", c.rated_generator_torque, "kN m", 1e-3)):
         v = stat(name)
@@ -466,6 +468,13 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
                 raise InputDataError(
                     f"{src}: {ch} averages {m:.4g} (SI), {abs(m / o):.3g}x the model's "
                     f"identification record ({o:.4g}): wrong units (e.g. mm labelled m)?")
+            if abs(m) < 0.05 * abs(o) and float(np.std(v)) < 0.05 * sc:
+                # a level and a motion both 20x below the identification record's: no
+                # operating turbine, but a factor of 1000 in the units (m labelled mm)
+                raise InputDataError(
+                    f"{src}: {ch} averages {m:.4g} (SI) with a standard deviation of "
+                    f"{float(np.std(v)):.3g}, against {o:.4g} and {sc:.3g} on the model's "
+                    "identification record: wrong units (e.g. m labelled mm)?")
 
 
 def _check_rotor_speed_units(ds: xr.Dataset, turbine: Any, om: np.ndarray,
@@ -515,6 +524,105 @@ def _check_rotor_speed_units(ds: xr.Dataset, turbine: Any, om: np.ndarray,
             f"of the rated {c.rated_rotor_speed_rpm:g} rpm) while {name} is at {frac:.0%} of "
             f"rated: no rotor turns that slowly under that load (RotSpeed in rad/s labelled "
             "rpm?)")
+
+
+def _check_generator_load_units(ds: xr.Dataset, turbine: Any, om: np.ndarray,
+                                operating: np.ndarray, src: str) -> None:
+    """Refuse a generator torque or power whose units are off by a factor (kN m as N m).
+
+    Too large a load is refused by the rated check; too small a torque only shows against
+    the power (GenPwr = GenTq GenSpeed times the generator efficiency: 0.944 / 0.950 on the
+    shared records) or against a rotor that runs near rated speed.
+    """
+    from towerwind.io import channel_si
+
+    c = turbine.controller
+    if not operating.any() or "GenTq" not in ds:
+        return
+    q = channel_si(ds, "GenTq")
+    if "GenSpeed" in ds:
+        wg = channel_si(ds, "GenSpeed")
+    else:
+        wg = channel_si(ds, "RotSpeed") * float(turbine.drivetrain.gearbox_ratio)
+    units = {n: ds[n].attrs.get("units", "?") for n in ("GenTq", "GenPwr") if n in ds}
+    if "GenPwr" in ds:
+        p = channel_si(ds, "GenPwr")
+        ok = np.isfinite(p) & np.isfinite(q) & np.isfinite(wg) & (q * wg > 0) & (p > 0)
+        if ok.sum() >= 10:
+            ratio = float(np.median(p[ok]) / np.median((q * wg)[ok]))
+            if not 0.3 < ratio < 3.0:
+                q_frac = float(np.median(q[ok])) / c.rated_generator_torque
+                culprit = ("GenTq" if q_frac < 0.05 else "GenPwr" if q_frac > 0.3 else
+                           "GenTq or GenPwr")
+                raise InputDataError(
+                    f"{src}: GenPwr is {ratio:.4g}x GenTq times the generator speed (the "
+                    f"generator efficiency, about 0.95, expected): {culprit} is in other "
+                    f"units than its label says (GenTq [{units['GenTq']}], GenPwr "
+                    f"[{units['GenPwr']}]; e.g. kN m labelled N m)")
+            return
+    om_med = float(np.median(om[operating]))
+    q_med = float(np.median(q[np.isfinite(q)])) if np.isfinite(q).any() else np.nan
+    rated_om = c.rated_rotor_speed_rpm * np.pi / 30.0
+    if om_med > 0.75 * rated_om and q_med < 0.02 * c.rated_generator_torque:
+        warnings.warn(
+            f"{src}: GenTq averages {q_med:.4g} N m while the rotor runs at "
+            f"{om_med / rated_om:.0%} of its rated speed, under 2 % of the rated "
+            f"{c.rated_generator_torque:.4g} N m: wrong units (GenTq [{units['GenTq']}]; "
+            "kN m labelled N m?)", PlausibilityWarning, stacklevel=3)
+
+
+def _check_truth_units(ds: xr.Dataset, turbine: Any, src: str) -> None:
+    """Refuse truth channels (RtAeroFxh, RtAeroMxh, the winds) in the wrong units.
+
+    They only score the estimates, but scored in the wrong units the scores are nonsense
+    (a thrust in kN labelled N gave a thrust error of 101 031 %). Bounds: the thrust and
+    torque against the rotor's scale 0.5 rho pi R^2 U_rated^2 (times R), the winds against
+    cut-out and against each other (the hub and the disk average agree within a few %).
+    """
+    from towerwind.io import channel_si
+
+    c = turbine.controller
+    R = float(turbine.rotor.tip_radius)
+    rho = float(getattr(turbine, "air_density", 1.225) or 1.225)
+    f_ref = 0.5 * rho * np.pi * R**2 * float(c.rated_wind_speed) ** 2
+    om = channel_si(ds, "RotSpeed") if "RotSpeed" in ds else None
+    # a parked or idling rotor carries next to no load: only an operating one is bounded
+    loaded = om is not None and np.isfinite(om).any() and float(np.nanmedian(om)) > (
+        0.25 * c.rated_rotor_speed_rpm * np.pi / 30.0)
+    for name, ref, what in (("RtAeroFxh", f_ref, "N"), ("RtAeroMxh", f_ref * R / 7.0, "N m")):
+        if name not in ds or not loaded:
+            continue
+        v = channel_si(ds, name)
+        v = v[np.isfinite(v)]
+        if v.size < 10:
+            continue
+        med = float(np.median(np.abs(v)))
+        if med > 0 and not 1e-2 * ref < med < 5.0 * ref:
+            label = ds[name].attrs.get("units", "?")
+            raise InputDataError(
+                f"{src}: {name} averages {med:.4g} {what} (label {label!r}), {med / ref:.3g}x "
+                f"the scale {ref:.4g} {what} of turbine {turbine.name!r}'s rotor at rated "
+                "wind: wrong units (kN labelled N?) or another turbine")
+    winds = {}
+    for name in ("RtVAvgxh", "Wind1VelX"):
+        if name in ds:
+            v = channel_si(ds, name)
+            v = v[np.isfinite(v)]
+            if v.size >= 10:
+                winds[name] = float(np.median(v))
+    for name, med in winds.items():
+        if abs(med) > 2.0 * float(c.cut_out_wind_speed):
+            raise InputDataError(
+                f"{src}: {name} averages {med:.4g} m/s, over twice the cut-out "
+                f"{c.cut_out_wind_speed:g} m/s of turbine {turbine.name!r}: wrong units "
+                f"(label {ds[name].attrs.get('units', '?')!r}; km/h labelled m/s?)")
+    if len(winds) == 2 and winds["RtVAvgxh"] > 0:
+        r = winds["Wind1VelX"] / winds["RtVAvgxh"]
+        if not 0.5 < r < 2.0:
+            raise InputDataError(
+                f"{src}: Wind1VelX is {r:.3g}x RtVAvgxh (the hub wind and the disk average "
+                "agree within a few %): one of them is in other units than its label says "
+                "(km/h labelled m/s?)")
 
 
 #: Tolerance of :func:`check_tower_level`: the tower channel's mean thrust against the
