@@ -98,7 +98,14 @@ def test_identify_refuses_two_outputs_and_an_unusable_model(tmp_path):
                                  "--out", str(tmp_path / "junk.json")])
     assert isinstance(r.exception, ModelError), r.output
     assert "not usable" in str(r.exception)
+    # only the advice that applies: 400 s is long enough, 5 Hz Nyquist well above the mode
+    msg = str(r.exception)
+    assert "check the input and output channels" in msg
+    assert "200-300 s" not in msg and "--decimate" not in msg
     assert not (tmp_path / "junk.json").exists()
+    r = CliRunner().invoke(app, ["identify", str(junk), "--t-min", "230", "--order", "2",
+                                 "--decimate", "1", "--out", str(tmp_path / "junk.json")])
+    assert isinstance(r.exception, ModelError) and "200-300 s" in str(r.exception)
 
 
 @pytest.mark.parametrize("order", ["2", "auto"])

@@ -241,12 +241,24 @@ def _refuse_unusable(model, vaf, ds, *, t_min, t_max, decimate) -> None:
     t1 = t[-1] if t_max is None else min(t_max, t[-1])
     used = max(0.0, float(t1 - max(t_min, t[0])))
     nyq = 0.5 / (float(np.median(np.diff(t))) * decimate)
+    # only the advice that applies: "use more record" on 600 s, or "lower --decimate" at
+    # --decimate 1, sends the user the wrong way
+    advice = []
+    if used < 200.0:
+        advice.append("identify on at least 200-300 s of operation (120 s is the minimum "
+                      "accepted)")
+    if nyq < 2.0:
+        advice.append("keep the Nyquist frequency well above the tower's first mode (lower "
+                      "--decimate)")
+    elif nyq > 20.0:
+        advice.append("try a lower sample rate (--decimate 2-4; the default is 2): at "
+                      f"{2 * nyq:.3g} Hz the fit spends its order on the noise above the "
+                      "tower's modes")
+    advice.append("check the input and output channels")
     raise ModelError(
         f"identified model is not usable: {' and '.join(problems)}. It used {used:.0f} s of "
-        f"record (t >= {t_min:g} s) at a Nyquist frequency of {nyq:.3g} Hz: identify on at "
-        "least 200-300 s of operation (120 s is the minimum accepted), with a Nyquist "
-        "frequency well above the tower's first mode (lower --decimate), or check the input "
-        "and output channels")
+        f"record (t >= {t_min:g} s) at a Nyquist frequency of {nyq:.3g} Hz: "
+        + "; ".join(advice))
 
 
 def _record_turbine(ds) -> str | None:
