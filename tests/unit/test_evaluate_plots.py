@@ -90,3 +90,28 @@ def test_save_figure_failure_leaves_no_partial_file(tmp_path):
     with pytest.raises(InputDataError, match="does not exist"):
         save_figure(fig, tmp_path / "missing_dir" / "x.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_many_series_keep_distinct_colours():
+    # with more than ten estimates the default cycle repeats: the truth and one estimate
+    # were drawn in the same colour (acceptance dry run, 13 series from evaluate)
+    import matplotlib.colors as mcolors
+
+    from towerwind.evaluate.plots import plot_band_errors
+
+    f = np.linspace(0.0, 5.0, 50)
+    names = [f"s{i}" for i in range(13)]
+    spec = xr.Dataset({n: ("frequency", np.exp(-f) + i) for i, n in enumerate(names)},
+                      coords={"frequency": f})
+    fig = plot_spectra(spec)
+    cols = {mcolors.to_hex(line.get_color()) for line in fig.axes[0].get_lines()
+            if line.get_label() in names}
+    assert len(cols) == 13
+    t = np.arange(10.0)
+    fig = plot_time_series(t, {n: t + i for i, n in enumerate(names)}, ylabel="u")
+    cols = {mcolors.to_hex(line.get_color()) for line in fig.axes[0].get_lines()}
+    assert len(cols) == 13
+    fig = plot_band_errors({n: {"0-1": 0.1 * i, "1-2": 0.2, "total": 0.3} for i, n in
+                            enumerate(names)})
+    bars = {mcolors.to_hex(c.patches[0].get_facecolor()) for c in fig.axes[0].containers}
+    assert len(bars) == 13

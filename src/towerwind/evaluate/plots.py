@@ -28,6 +28,7 @@ __all__ = [
     "plot_transfer_function",
     "release_figure",
     "save_figure",
+    "series_style",
 ]
 
 
@@ -140,6 +141,23 @@ def plot_mean_wind_map(mean_u: xr.DataArray, *, hub_height=None, rotor_radius=No
                       label="mean u (m/s)", cmap="plasma")
 
 
+def series_style(i: int, n: int, *, lines: bool = True) -> dict:
+    """Matplotlib style of series ``i`` of ``n``: distinct colours beyond ten series.
+
+    Up to ten series take the default cycle (C0-C9). More would repeat it (the truth and an
+    estimate in the same colour), so they take the 20 colours of ``tab20`` and, for lines
+    beyond 20, a second line style.
+    """
+    if n <= 10:
+        return {"color": f"C{i % 10}"}
+    import matplotlib
+
+    style: dict = {"color": matplotlib.colormaps["tab20"](i % 20)}
+    if lines and i >= 20:
+        style["linestyle"] = ("-", "--", ":", "-.")[(i // 20) % 4]
+    return style
+
+
 def plot_spectra(spectra: xr.Dataset, *, frequencies: Mapping[str, float] | None = None,
                  units="m/s", title="Power spectral density", f_max=None) -> Figure:
     """Log-log PSDs with turbine frequencies marked as labelled vertical lines (Figs 5.7-5.8).
@@ -171,9 +189,10 @@ def plot_spectra(spectra: xr.Dataset, *, frequencies: Mapping[str, float] | None
     f_top = f_max if f_max is not None else f[-1]
     shown = pos & (f <= f_top)
     lows, highs = [], []
-    for name, da in spectra.data_vars.items():
+    n_series = len(spectra.data_vars)
+    for k, (name, da) in enumerate(spectra.data_vars.items()):
         p = np.asarray(da.values, dtype=float)
-        ax.loglog(f[pos], p[pos], label=str(name), lw=1.1)
+        ax.loglog(f[pos], p[pos], label=str(name), lw=1.1, **series_style(k, n_series))
         vis = p[shown][np.isfinite(p[shown]) & (p[shown] > 0)]
         if vis.size:
             lows.append(vis.min())
@@ -239,8 +258,8 @@ def plot_time_series(time, series: Mapping[str, object], *, ylabel: str, title="
     axes = np.atleast_1d(fig.subplots(len(windows), 1))
     for ax, win in zip(axes, windows, strict=True):
         sel = np.ones(t.shape, bool) if win is None else (t >= win[0]) & (t <= win[1])
-        for label, y in data.items():
-            ax.plot(t[sel], y[sel], lw=0.8, label=label)
+        for k, (label, y) in enumerate(data.items()):
+            ax.plot(t[sel], y[sel], lw=0.8, label=label, **series_style(k, len(data)))
         ax.set_xlabel("time (s)")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
@@ -323,7 +342,8 @@ def plot_band_errors(errors: Mapping[str, Mapping[str, float]], *, ylabel="error
         vals = [errors[n][b] for b in bands]
         total = errors[n].get("total")
         label = n if total is None else f"{n} (total {total:.3g})"
-        ax.bar(x + (i - 0.5 * (len(names) - 1)) * w, vals, w, label=label)
+        ax.bar(x + (i - 0.5 * (len(names) - 1)) * w, vals, w, label=label,
+               **series_style(i, len(names), lines=False))
     ax.set_xticks(x, [f"{b} Hz" for b in bands])
     ax.set_ylabel(ylabel)
     ax.grid(True, axis="y", alpha=0.3)
