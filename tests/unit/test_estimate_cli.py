@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -380,3 +381,26 @@ def test_an_unwritable_output_format_is_refused_before_the_work(files: Path):
                                  "windpact-1.5mw", "--out", str(files / "est.csv")])
     assert isinstance(r.exception, ConfigurationError)
     assert "write .nc or .parquet" in str(r.exception)
+
+
+def test_the_tower_level_warning_comes_once(files: Path):
+    # estimate runs the methods calibrated and again uncalibrated (for the JSON's
+    # without_calibration): the tower-level check used to warn twice, with two thrusts
+    from towerwind.io import read_record
+
+    runner = CliRunner()
+    model = files / "tower_level.json"
+    r = runner.invoke(app, ["identify", str(files / "ident.nc"), "--t-min", "30",
+                            "--out", str(model)])
+    assert r.exit_code == 0, r.output
+    ds = read_record(files / "test.nc")
+    ds["TTDspFA"] = ds["TTDspFA"] + 0.1  # a sensor offset: the level no longer fits
+    write_record(ds, files / "offset.nc")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = runner.invoke(app, ["estimate", str(files / "offset.nc"), "--turbine",
+                                "windpact-1.5mw", "--model", str(model), "--method", "rls",
+                                "--t-min", "30", "--json", "--out", str(files / "lvl.nc")])
+    assert r.exit_code == 0, r.output
+    level = [w for w in caught if "mean thrust" in str(w.message)]
+    assert len(level) == 1, [str(w.message) for w in level]

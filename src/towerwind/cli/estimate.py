@@ -67,6 +67,8 @@ def register(app: typer.Typer) -> None:
         json_: bool = typer.Option(False, "--json", help="Print metrics as JSON"),
     ) -> None:
         """Estimate thrust and rotor-effective wind; score against truth channels if present."""
+        import warnings
+
         import numpy as np
 
         from towerwind.cli._common import dumps
@@ -81,7 +83,7 @@ def register(app: typer.Typer) -> None:
             score,
         )
         from towerwind.estimate.tower import TowerModel
-        from towerwind.exceptions import ConfigurationError
+        from towerwind.exceptions import ConfigurationError, PlausibilityWarning
         from towerwind.io import read_record, write_record
         from towerwind.turbine import load_turbine
 
@@ -177,8 +179,12 @@ def register(app: typer.Typer) -> None:
         if cal is not None:
             # the same methods without the calibration, as the issue asks for both
             uncal = tuple(dict.fromkeys(_uncalibrated(m) for m in methods))
-            base = estimate_record(ds, turbine=t, model=tm, methods=uncal, surface=surf,
-                                   noise=noise, seed=seed, measurement=measurement)
+            with warnings.catch_warnings():
+                # the record's checks were shown by the calibrated run; the tower-level one
+                # would come again with other (uncalibrated) numbers
+                warnings.simplefilter("ignore", PlausibilityWarning)
+                base = estimate_record(ds, turbine=t, model=tm, methods=uncal, surface=surf,
+                                       noise=noise, seed=seed, measurement=measurement)
             for m in uncal:
                 for q in ("RtVAvgxh", "RtAeroFxh"):
                     if f"{q}_{m}_est" in base:
