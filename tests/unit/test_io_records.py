@@ -313,3 +313,34 @@ def test_field_units_convert_and_an_unknown_unit_names_the_file(tmp_path):
                comments="")
     with pytest.raises(InputDataError, match=r"odd\.csv: channel 'TTDspFA': unknown unit"):
         channel_si(read_record(q), "TTDspFA")
+
+
+def test_parquet_field_metadata_units_are_read(tmp_path):
+    # pyarrow writers can carry a unit per field ({"units": "rad/s"}) instead of in the
+    # column name; it used to be ignored, so rad/s was taken for rpm and refused
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from towerwind.io import channel_si
+
+    n = 200
+    t = np.arange(n) * 0.01
+    schema = pa.schema([pa.field("Time", pa.float64(), metadata={"units": "s"}),
+                        pa.field("RotSpeed", pa.float64(), metadata={"units": "rad/s"}),
+                        pa.field("GenTq", pa.float64(), metadata={b"unit": b"kN-m"}),
+                        pa.field("TTDspFA", pa.float64())])
+    p = tmp_path / "meta_units.parquet"
+    pq.write_table(pa.table([t, np.full(n, 1.267), np.full(n, 43.0), np.full(n, 0.3)],
+                            schema=schema), p)
+    ds = read_record(p)
+    assert ds["RotSpeed"].attrs["units"] == "rad/s" and ds["GenTq"].attrs["units"] == "kN-m"
+    assert ds["TTDspFA"].attrs["units"] == "m"  # no metadata: the OpenFAST unit
+    assert channel_si(ds, "RotSpeed")[0] == pytest.approx(1.267)
+    assert channel_si(ds, "GenTq")[0] == pytest.approx(43.0e3)
+    # a unit in the name and another in the metadata: one of them is wrong
+    schema = pa.schema([pa.field("Time", pa.float64()),
+                        pa.field("RotSpeed [rpm]", pa.float64(), metadata={"units": "rad/s"})])
+    pq.write_table(pa.table([t, np.full(n, 12.1)], schema=schema), p)
+    with pytest.raises(InputDataError, match="names the unit 'rpm' but its Parquet field "
+                                             "metadata says 'rad/s'"):
+        read_record(p)

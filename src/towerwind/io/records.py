@@ -818,6 +818,37 @@ def _read_netcdf(path: Path, channels, source: str, nan: str = "raise") -> xr.Da
     return _finish(ds, channels, source, nan)
 
 
+#: Arrow field-metadata keys that carry a column's unit (pandas/pyarrow writers' custom
+#: metadata; the header's "Name [unit]" takes precedence when both agree)
+_ARROW_UNIT_KEYS = (b"units", b"unit")
+
+
+def _parquet_field_units(schema: Any, names: list[str], source: str) -> list[str] | None:
+    """Units per column from the Arrow field metadata (``{"units": "rad/s"}``), or None.
+
+    A unit in the column name ("RotSpeed [rpm]") and a different one in the metadata are
+    refused: one of them is wrong, and which one cannot be told.
+    """
+    found = {}
+    for i, field in enumerate(schema):
+        md = field.metadata or {}
+        u = next((md[k] for k in _ARROW_UNIT_KEYS if k in md), None)
+        if u is not None:
+            found[i] = u.decode("utf-8", "replace").strip()
+    if not found:
+        return None
+    row = []
+    for i, name in enumerate(names):
+        header = _split_header(name)[1]
+        meta_u = found.get(i)
+        if header and meta_u and header.strip("()[]").strip() != meta_u:
+            raise InputDataError(
+                f"{source}: column {name!r} names the unit {header!r} but its Parquet field "
+                f"metadata says {meta_u!r}; give one of them")
+        row.append(header or meta_u or "")
+    return row
+
+
 def _read_parquet(path: Path, channels, source: str, nan: str = "raise") -> xr.Dataset:
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -837,8 +868,8 @@ def _read_parquet(path: Path, channels, source: str, nan: str = "raise") -> xr.D
     if meta is None:
         names = [str(n) for n in table.column_names]
         arrays = [column(i) for i in range(table.num_columns)]
-        t, cols, units, res, origin = _columns_from_table(names, arrays, None, source,
-                                                          channels)
+        t, cols, units, res, origin = _columns_from_table(
+            names, arrays, _parquet_field_units(table.schema, names, source), source, channels)
         return _build(t, cols, units, source, None, channels,
                       _DT_RTOL_EXACT, regrid=False, res=res, nan=nan, origin=origin)
     info = json.loads(meta)
