@@ -127,6 +127,35 @@ def test_a_pitch_in_radians_is_warned_above_rated(model_and_record, openfast_dir
         assert len(hits) == (1 if warned else 0), (case, radians, [str(w.message) for w in hits])
 
 
+def test_run_holds_a_nan_pitch_or_torque_as_step_does(model_and_record):
+    # a 10-sample NaN gap in GenTq (or one NaN pitch) used to turn every later sample of
+    # run() NaN -- 32 000 of 33 001 -- silently; step() held them
+    path, ds = model_and_record
+    k0 = int(np.searchsorted(ds["time"].values, 100.0))
+    ds = ds.isel(time=slice(k0, k0 + 3000))
+    g = ds["GenTq"].values.copy()
+    g[500:510] = np.nan
+    p = ds["BldPitch1"].values.copy()
+    p[1500] = np.nan
+    gappy = ds.assign(GenTq=("time", g, ds["GenTq"].attrs),
+                      BldPitch1=("time", p, ds["BldPitch1"].attrs))
+    y, om, pitch, tq, truth = _inputs(gappy)
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    with pytest.warns(UserWarning, match="NaN samples in BldPitch1 1, GenTq 10: held"):
+        w_run = est.run(gappy, measurements=y)["RtVAvgxh_fused_est"].values
+    assert np.isfinite(w_run).all()
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    w_step = np.array([est.step(y[k], om[k], pitch[k], tq[k]) for k in range(om.size)])
+    np.testing.assert_allclose(w_run, w_step, rtol=0, atol=1e-9)
+    assert np.sqrt(np.mean((w_run[200:] - truth[200:]) ** 2)) < 0.6
+    # the rotor EKF baseline had the same fault (every later sample NaN)
+    from towerwind.estimate.rotor import RotorEKF
+
+    with pytest.warns(UserWarning, match="held at the last finite value"):
+        w_ekf = RotorEKF("nrel-5mw").run(gappy)["RtVAvgxh_rotor_est"].values
+    assert np.isfinite(w_ekf).all()
+
+
 def test_run_restarts_like_step_after_a_stop(model_and_record):
     # a 1-s stop at 300 s: run() restarted the filter but kept the correction's state,
     # so the fade-in after the restart was missing there (6.8 m/s error, 0.8 with step)

@@ -47,7 +47,7 @@ from towerwind.estimate.correction import (
     DynamicCorrection,
 )
 from towerwind.estimate.inverse_aero import AeroSurface
-from towerwind.estimate.rotor import aero_block, generator_torque_lss
+from towerwind.estimate.rotor import aero_block, generator_torque_lss, hold_operating_inputs
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
 from towerwind.exceptions import (
     ConfigurationError,
@@ -422,9 +422,14 @@ class FusedEstimator:
         return self
 
     def _check(self, ds: xr.Dataset) -> None:
-        from towerwind.io import require_channels
+        from towerwind.io import channel_si, require_channels
 
-        require_channels(ds, [*self.model_.output_names, "RotSpeed", "BldPitch1", "GenTq"])
+        require_channels(ds, ["RotSpeed"])
+        if not np.any(channel_si(ds, "RotSpeed") > 1e-3):
+            # a parked record often lacks the generator channels: say what it is
+            raise NotOperatingError(f"{ds.attrs.get('source', 'record')}: RotSpeed <= 0 "
+                                    "throughout: the turbine is not operating")
+        require_channels(ds, [*self.model_.output_names, "BldPitch1", "GenTq"])
         dt = float(np.median(np.diff(ds["time"].values)))
         self.model_.check_compatible(dt=dt, turbine=ds.attrs.get("turbine"),
                                      source=str(ds.attrs.get("source", "record")))
@@ -659,6 +664,7 @@ class FusedEstimator:
         qg = generator_torque_lss(ds)
         if om.size != Ys.shape[0]:
             raise InputDataError("measurement and record lengths differ")
+        pit, qg = hold_operating_inputs(ds, pit, qg, om, "FusedEstimator.step")
         # start from the steady torque balance of the first sample (rated wind when it
         # has none), never from a truth channel
         if om[0] > 0:

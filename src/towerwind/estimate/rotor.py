@@ -61,6 +61,45 @@ def aero_block(surface: AeroSurface, turbine: Any, *, air_density: float | None 
                             thrust_scale, torque_scale], ct, cq, stall])
 
 
+def hold_operating_inputs(ds: xr.Dataset, pitch: np.ndarray, torque: np.ndarray,
+                          rotor_speed: np.ndarray, like: str | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Pitch and generator torque with NaN dropouts held at the last finite value.
+
+    A filter fed one NaN keeps a NaN state for good: a 10-sample gap in GenTq made every
+    later output of a whole-record run NaN. Held (as ``like``, when given, holds them
+    online) and warned with the counts (samples of a stopped rotor are not counted).
+
+    Raises
+    ------
+    InputDataError
+        A channel without a single finite sample.
+    """
+    import warnings
+
+    src = ds.attrs.get("source", "record")
+    out, notes = [], []
+    for name, v in (("BldPitch1", pitch), ("GenTq", torque)):
+        v = np.asarray(v, float)
+        bad = ~np.isfinite(v)
+        if bad.any():
+            if bad.all():
+                raise InputDataError(f"{src}: {name} has no finite sample")
+            n_op = int((bad & (np.asarray(rotor_speed, float) > 1e-3)).sum())
+            if n_op:
+                notes.append(f"{name} {n_op}")
+            idx = np.where(~bad, np.arange(v.size), 0)
+            np.maximum.accumulate(idx, out=idx)
+            v = v[idx]
+            v[: int(np.argmax(~bad))] = v[int(np.argmax(~bad))]
+        out.append(v)
+    if notes:
+        as_ = f" (as {like} does)" if like else ""
+        warnings.warn(f"{src}: NaN samples in {', '.join(notes)}: held at the last finite "
+                      f"value{as_}", UserWarning, stacklevel=3)
+    return out[0], out[1]
+
+
 def generator_torque_lss(ds: xr.Dataset) -> np.ndarray:
     """Generator torque channel ``GenTq`` (HSS) in N m (the kernels apply the gearbox)."""
     from towerwind.io import channel_si
@@ -163,11 +202,12 @@ class RotorEKF:
         if not hasattr(self, "_const"):
             self.fit(ds)
         om = channel_si(ds, "RotSpeed") if rotor_speed is None else np.asarray(rotor_speed, float)
-        pit = channel_si(ds, "BldPitch1")
-        qg = generator_torque_lss(ds)
         if not np.any(om > 1e-3):
             raise NotOperatingError(f"{ds.attrs.get('source', 'record')}: RotSpeed <= 0 "
                                     "throughout: the turbine is not operating")
+        pit = channel_si(ds, "BldPitch1")
+        qg = generator_torque_lss(ds)
+        pit, qg = hold_operating_inputs(ds, pit, qg, om)
         if om.size != pit.size:
             raise InputDataError("rotor_speed length differs from the record")
         U = np.empty(om.size)
