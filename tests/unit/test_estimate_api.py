@@ -222,3 +222,33 @@ def test_calibration_low_pass_at_or_above_nyquist_is_the_identity():
     x = np.random.default_rng(0).normal(size=200)
     np.testing.assert_array_equal(_lowpass(x, 0.5, 1.0), x)  # 1 Hz record, 0.5 Hz corner
     assert np.std(_lowpass(x, 0.5, 0.01)) < 0.3 * np.std(x)
+
+
+def test_an_inverse_of_another_turbine_is_refused():
+    # the NREL 5 MW model with the WindPACT C_T surface gave 29.5 m/s for 13.8 m/s, silently
+    inv = TableInverse(AeroSurface.from_turbine("windpact-1.5mw"))
+    with pytest.raises(ModelError, match="the inverse aerodynamics"):
+        ThrustEstimator(_model(turbine="nrel-5mw"), inverse=inv).fit()
+    ThrustEstimator(_model(turbine="nrel-5mw"),
+                    inverse=TableInverse(AeroSurface.from_turbine("nrel-5mw"))).fit()
+
+
+def test_from_model_applies_the_stored_calibration(tmp_path):
+    # towerwind identify tunes rls / augmented and stores the settings with k_T, as the
+    # fused estimator's calibration; from_model used to ignore them
+    m = _model(turbine="nrel-5mw")
+    m = TowerModel(**{**{f: getattr(m, f) for f in ("A", "B", "C", "D", "dt", "output_names",
+                                                     "input_scale", "input_offset",
+                                                     "output_scale", "output_offset",
+                                                     "process_cov", "turbine")},
+                      "meta": {"calibration": {"thrust_scale": 0.97,
+                                               "rls_settings": {"forgetting_factor": 0.95,
+                                                                "process_noise_scale": 0.01}}}})
+    p = m.to_json(tmp_path / "tower.json")
+    inv = TableInverse(AeroSurface.from_turbine("nrel-5mw"))
+    est = ThrustEstimator.from_model(p, method="rls", inverse=inv)
+    assert est.forgetting_factor_ == 0.95 and est.inverse.thrust_scale == pytest.approx(0.97)
+    own = ThrustEstimator.from_model(p, method="rls", inverse=inv, forgetting_factor=0.99)
+    assert own.forgetting_factor_ == 0.99  # what the caller gives wins
+    plain = ThrustEstimator.from_model(p, method="rls", inverse=inv, use_calibration=False)
+    assert plain.forgetting_factor_ != 0.95 and plain.inverse.thrust_scale == 1.0

@@ -165,8 +165,8 @@ class ThrustEstimator:
 
     # ------------------------------------------------------------ building
     @classmethod
-    def from_model(cls, path_or_model: Any, method: str = "rls", **kwargs: Any
-                   ) -> ThrustEstimator:
+    def from_model(cls, path_or_model: Any, method: str = "rls", *,
+                   use_calibration: bool = True, **kwargs: Any) -> ThrustEstimator:
         """Create and :meth:`fit` an estimator from a model file or object.
 
         Parameters
@@ -174,6 +174,11 @@ class ThrustEstimator:
         path_or_model : str, Path, TowerModel or StateSpaceModel
             JSON model file (``StateSpaceModel.to_json``) or a model object.
         method : {"rls", "augmented"}
+        use_calibration : bool
+            Apply the calibration stored in the model file (``towerwind identify``
+            stores one), as :meth:`FusedEstimator.from_model` does: the settings tuned
+            for `method` (``<method>_settings``) for every constructor argument not
+            given, and the thrust scale k_T on an ``inverse`` whose own scale is 1.
         **kwargs
             Constructor arguments.
 
@@ -182,7 +187,16 @@ class ThrustEstimator:
         ThrustEstimator
             Ready for :meth:`step`.
         """
-        return cls(TowerModel.load(path_or_model), method=method, **kwargs).fit()
+        tm = TowerModel.load(path_or_model)
+        stored = tm.meta.get("calibration") if isinstance(tm.meta, dict) else None
+        if use_calibration and isinstance(stored, dict):
+            for k, v in (stored.get(f"{method}_settings") or {}).items():
+                kwargs.setdefault(k, v)
+            inv = kwargs.get("inverse")
+            k_t = stored.get("thrust_scale")
+            if inv is not None and k_t and float(getattr(inv, "thrust_scale", 1.0)) == 1.0:
+                kwargs["inverse"] = inv.with_thrust_scale(float(k_t))
+        return cls(tm, method=method, **kwargs).fit()
 
     def _param(self, name: str) -> float:
         v = getattr(self, name)
@@ -260,6 +274,10 @@ class ThrustEstimator:
         self._inv = None
         self.rho_ = None
         if self.inverse is not None:
+            inv_turbine = getattr(self.inverse, "turbine", None)
+            if inv_turbine:
+                # another turbine's C_T surface gives a wind off by a factor, silently
+                m.check_compatible(turbine=str(inv_turbine), source="the inverse aerodynamics")
             self._inv = self.inverse.pack()
             rho = self.air_density if self.air_density is not None else self.inverse.air_density
             self.rho_ = float(rho)
