@@ -205,34 +205,84 @@ def test_a_torque_in_kilonewton_metres_labelled_newton_metres_is_refused():
         check_record_plausibility(ds, T5)
 
 
-@pytest.mark.parametrize("name, values, unit, match", [
-    ("RtAeroFxh", 462.0, "N", "RtAeroFxh averages 462 N.*kN labelled N"),
-    ("RtAeroMxh", 4130.0, "N-m", "RtAeroMxh averages 4130 N m"),
-    ("RtAeroFxh", 4.62e8, "N", "RtAeroFxh averages"),
-    ("Wind1VelX", 14.0 * 3.6, "m/s", "over twice the cut-out|Wind1VelX is 3.6x RtVAvgxh"),
-    ("RtVAvgxh", 14.0 / 3.6, "m/s", "Wind1VelX is 3.6x RtVAvgxh"),
-])
-def test_truth_channels_in_the_wrong_units_are_refused(name, values, unit, match):
-    # they only score the estimates, but scored in the wrong units the scores are nonsense
-    # (a thrust in kN labelled N gave a thrust error of 101 031 %)
-    ds = _record(genpwr_kw=5000.0)
+def _with_truth(**kw):
+    ds = _record(genpwr_kw=5000.0, **kw)
     n = ds.sizes["time"]
     ok = {"RtAeroFxh": (462e3, "N"), "RtAeroMxh": (4.13e6, "N-m"), "Wind1VelX": (14.0, "m/s"),
           "RtVAvgxh": (14.0, "m/s")}
     for k, (v, u) in ok.items():
         ds[k] = ("time", np.full(n, v), {"units": u})
+    return ds
+
+
+@pytest.mark.parametrize("name, values, unit, match", [
+    ("RtAeroFxh", 462.0, "N", "RtAeroFxh averages 462 N.*kN labelled N"),
+    ("RtAeroFxh", 4.62e8, "N", "RtAeroFxh averages"),
+    ("RtAeroMxh", 4.13e9, "N-m", "RtAeroMxh averages 4.13e\\+09 N m.*N m labelled kN m"),
+    ("Wind1VelX", 14.0 * 3.6, "m/s", "over twice the cut-out"),
+])
+def test_truth_channels_in_the_wrong_units_are_refused(name, values, unit, match):
+    # they only score the estimates, but scored in the wrong units the scores are nonsense
+    # (a thrust in kN labelled N gave a thrust error of 101 031 %)
+    ds = _with_truth()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_record_plausibility(ds, T5)
-    ds[name] = ("time", np.full(n, values), {"units": unit})
+    ds[name] = ("time", np.full(ds.sizes["time"], values), {"units": unit})
     with pytest.raises(InputDataError, match=match):
+        check_record_plausibility(ds, T5)
+
+
+@pytest.mark.parametrize("name, values, unit, match", [
+    ("RtAeroMxh", 4130.0, "N-m", "RtAeroMxh averages 4130 N m .*kN m labelled N m"),
+    ("RtVAvgxh", 14.0 / 3.6, "m/s", "Wind1VelX is 3.6x RtVAvgxh"),
+])
+def test_truth_channels_that_may_be_legitimate_are_only_warned(name, values, unit, match):
+    # a tiny torque can be real (a free-wheeling rotor) and a hub/disk ratio can be a yaw
+    # error: warned, and only near rated speed / near the km/h factor
+    ds = _with_truth()
+    ds[name] = ("time", np.full(ds.sizes["time"], values), {"units": unit})
+    with pytest.warns(UserWarning, match=match):
+        check_record_plausibility(ds, T5)
+
+
+def test_legitimate_light_loads_and_yaw_are_not_refused():
+    # region 1.5 at cut-in (6.9 rpm, 53 kN m aero torque), a free-wheeling WindPACT at
+    # 3 m/s (640 N m), a rotor yawed 70 deg (hub wind cos 70 = 0.34x the disk average)
+    ds = _with_truth(rpm=6.9, gentq_knm=1.0)
+    ds = ds.drop_vars("GenPwr")
+    ds["RtAeroMxh"] = ("time", np.full(ds.sizes["time"], 5.3e4), {"units": "N-m"})
+    ds["RtAeroFxh"] = ("time", np.full(ds.sizes["time"], 5.5e4), {"units": "N"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_record_plausibility(ds, T5)
+    wp = load_turbine("windpact-1.5mw")
+    ds = _with_truth(rpm=11.66, gentq_knm=0.0).drop_vars("GenPwr")
+    ds["RtAeroMxh"] = ("time", np.full(ds.sizes["time"], 640.0), {"units": "N-m"})
+    ds["RtAeroFxh"] = ("time", np.full(ds.sizes["time"], 1.7e4), {"units": "N"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_record_plausibility(ds, wp)
+    ds = _with_truth()
+    ds["Wind1VelX"] = ds["Wind1VelX"] * np.cos(np.radians(70.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         check_record_plausibility(ds, T5)
 
 
 def test_truth_loads_of_a_parked_rotor_are_not_bounded():
     ds = _record(rpm=0.0, gentq_knm=0.0, genpwr_kw=0.0)
     ds["RtAeroFxh"] = ("time", np.full(ds.sizes["time"], 2.0e3), {"units": "N"})
+    ds["Wind1VelX"] = ("time", np.full(ds.sizes["time"], 60.0), {"units": "m/s"})  # a storm
     check_record_plausibility(ds, T5)
+
+
+def test_a_tower_level_of_an_idling_rotor_is_not_a_units_error():
+    # 3 % of the identification record's level and 4 % of its motion on a rotor at 1 rpm
+    ds = _record(rpm=1.0, gentq_knm=0.0)
+    ds["TTDspFA"] = ("time", 0.03 * 0.27 + 0.04 * 0.05 * np.sin(np.arange(ds.sizes["time"])),
+                     {"units": "m"})
+    check_record_plausibility(ds, T5, _model())
 
 
 def test_a_tower_channel_a_thousand_times_too_small_is_refused():

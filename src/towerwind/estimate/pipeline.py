@@ -468,9 +468,12 @@ def check_record_plausibility(ds: xr.Dataset, turbine: Any, model: Any = None) -
                 raise InputDataError(
                     f"{src}: {ch} averages {m:.4g} (SI), {abs(m / o):.3g}x the model's "
                     f"identification record ({o:.4g}): wrong units (e.g. mm labelled m)?")
-            if abs(m) < 0.05 * abs(o) and float(np.std(v)) < 0.05 * sc:
-                # a level and a motion both 20x below the identification record's: no
-                # operating turbine, but a factor of 1000 in the units (m labelled mm)
+            if (abs(m) < 0.01 * abs(o) and float(np.std(v)) < 0.01 * sc
+                    and om is not None and operating is not None
+                    and float(np.median(om)) > 0.5 * rated_om):
+                # an operating rotor whose tower level and motion are both 100x below the
+                # identification record's: not a light load (idling keeps a few %), but a
+                # factor of 1000 in the units (m labelled mm)
                 raise InputDataError(
                     f"{src}: {ch} averages {m:.4g} (SI) with a standard deviation of "
                     f"{float(np.std(v)):.3g}, against {o:.4g} and {sc:.3g} on the model's "
@@ -561,7 +564,8 @@ def _check_generator_load_units(ds: xr.Dataset, turbine: Any, om: np.ndarray,
                     f"[{units['GenPwr']}]; e.g. kN m labelled N m)")
             return
     om_med = float(np.median(om[operating]))
-    q_med = float(np.median(q[np.isfinite(q)])) if np.isfinite(q).any() else np.nan
+    q_op = q[operating & np.isfinite(q)] if q.shape == operating.shape else q[np.isfinite(q)]
+    q_med = float(np.median(q_op)) if q_op.size else np.nan
     rated_om = c.rated_rotor_speed_rpm * np.pi / 30.0
     if om_med > 0.75 * rated_om and q_med < 0.02 * c.rated_generator_torque:
         warnings.warn(
@@ -575,9 +579,13 @@ def _check_truth_units(ds: xr.Dataset, turbine: Any, src: str) -> None:
     """Refuse truth channels (RtAeroFxh, RtAeroMxh, the winds) in the wrong units.
 
     They only score the estimates, but scored in the wrong units the scores are nonsense
-    (a thrust in kN labelled N gave a thrust error of 101 031 %). Bounds: the thrust and
-    torque against the rotor's scale 0.5 rho pi R^2 U_rated^2 (times R), the winds against
-    cut-out and against each other (the hub and the disk average agree within a few %).
+    (a thrust in kN labelled N gave a thrust error of 101 031 %). Against the rotor's
+    scale F_ref = 0.5 rho pi R^2 U_rated^2 an operating rotor's thrust lies within
+    0.01-5 F_ref even at cut-in (5 %); its torque can be near zero (region 1.5, a
+    free-wheeling rotor), so only a rotor near rated speed bounds it from below, and only
+    with a warning. A wind averaging over twice cut-out on an operating rotor is refused;
+    the hub wind against the disk average only warns (a yawed rotor or another
+    propagation direction moves their ratio, km/h labelled m/s makes it 3.6).
     """
     from towerwind.io import channel_si
 
@@ -585,24 +593,42 @@ def _check_truth_units(ds: xr.Dataset, turbine: Any, src: str) -> None:
     R = float(turbine.rotor.tip_radius)
     rho = float(getattr(turbine, "air_density", 1.225) or 1.225)
     f_ref = 0.5 * rho * np.pi * R**2 * float(c.rated_wind_speed) ** 2
+    q_ref = f_ref * R / 7.0
+    rated_om = c.rated_rotor_speed_rpm * np.pi / 30.0
     om = channel_si(ds, "RotSpeed") if "RotSpeed" in ds else None
+    om_med = (float(np.nanmedian(om)) if om is not None and np.isfinite(om).any()
+              else 0.0)
     # a parked or idling rotor carries next to no load: only an operating one is bounded
-    loaded = om is not None and np.isfinite(om).any() and float(np.nanmedian(om)) > (
-        0.25 * c.rated_rotor_speed_rpm * np.pi / 30.0)
-    for name, ref, what in (("RtAeroFxh", f_ref, "N"), ("RtAeroMxh", f_ref * R / 7.0, "N m")):
-        if name not in ds or not loaded:
-            continue
+    loaded = om_med > 0.25 * rated_om
+
+    def median_abs(name):
         v = channel_si(ds, name)
         v = v[np.isfinite(v)]
-        if v.size < 10:
-            continue
-        med = float(np.median(np.abs(v)))
-        if med > 0 and not 1e-2 * ref < med < 5.0 * ref:
-            label = ds[name].attrs.get("units", "?")
+        return float(np.median(np.abs(v))) if v.size >= 10 else None
+
+    def label(name):
+        return ds[name].attrs.get("units", "?")
+
+    if loaded and "RtAeroFxh" in ds:
+        med = median_abs("RtAeroFxh")
+        if med is not None and med > 0 and not 1e-2 * f_ref < med < 5.0 * f_ref:
             raise InputDataError(
-                f"{src}: {name} averages {med:.4g} {what} (label {label!r}), {med / ref:.3g}x "
-                f"the scale {ref:.4g} {what} of turbine {turbine.name!r}'s rotor at rated "
-                "wind: wrong units (kN labelled N?) or another turbine")
+                f"{src}: RtAeroFxh averages {med:.4g} N (label {label('RtAeroFxh')!r}), "
+                f"{med / f_ref:.3g}x the scale {f_ref:.4g} N of turbine {turbine.name!r}'s "
+                "rotor at rated wind: wrong units (kN labelled N?) or another turbine")
+    if loaded and "RtAeroMxh" in ds:
+        med = median_abs("RtAeroMxh")
+        if med is not None and med > 5.0 * q_ref:
+            raise InputDataError(
+                f"{src}: RtAeroMxh averages {med:.4g} N m (label {label('RtAeroMxh')!r}), "
+                f"{med / q_ref:.3g}x the scale {q_ref:.4g} N m of turbine {turbine.name!r}'s "
+                "rotor: wrong units (N m labelled kN m?) or another turbine")
+        if med is not None and om_med > 0.75 * rated_om and med < 1e-2 * q_ref:
+            warnings.warn(
+                f"{src}: RtAeroMxh averages {med:.4g} N m (label {label('RtAeroMxh')!r}) on a "
+                f"rotor at {om_med / rated_om:.0%} of its rated speed, under 1 % of the scale "
+                f"{q_ref:.4g} N m: wrong units (kN m labelled N m?)", PlausibilityWarning,
+                stacklevel=3)
     winds = {}
     for name in ("RtVAvgxh", "Wind1VelX"):
         if name in ds:
@@ -611,18 +637,18 @@ def _check_truth_units(ds: xr.Dataset, turbine: Any, src: str) -> None:
             if v.size >= 10:
                 winds[name] = float(np.median(v))
     for name, med in winds.items():
-        if abs(med) > 2.0 * float(c.cut_out_wind_speed):
+        if loaded and abs(med) > 2.0 * float(c.cut_out_wind_speed):
             raise InputDataError(
-                f"{src}: {name} averages {med:.4g} m/s, over twice the cut-out "
-                f"{c.cut_out_wind_speed:g} m/s of turbine {turbine.name!r}: wrong units "
-                f"(label {ds[name].attrs.get('units', '?')!r}; km/h labelled m/s?)")
+                f"{src}: {name} averages {med:.4g} m/s on an operating rotor, over twice the "
+                f"cut-out {c.cut_out_wind_speed:g} m/s of turbine {turbine.name!r}: wrong "
+                f"units (label {label(name)!r}; km/h labelled m/s?)")
     if len(winds) == 2 and winds["RtVAvgxh"] > 0:
         r = winds["Wind1VelX"] / winds["RtVAvgxh"]
-        if not 0.5 < r < 2.0:
-            raise InputDataError(
+        if 3.06 < r < 4.14 or 0.24 < r < 0.33:  # 3.6 (km/h) within 15 %
+            warnings.warn(
                 f"{src}: Wind1VelX is {r:.3g}x RtVAvgxh (the hub wind and the disk average "
-                "agree within a few %): one of them is in other units than its label says "
-                "(km/h labelled m/s?)")
+                "agree within a few % on an aligned rotor): is one of them in km/h labelled "
+                "m/s?", UserWarning, stacklevel=3)
 
 
 #: Tolerance of :func:`check_tower_level`: the tower channel's mean thrust against the
