@@ -180,8 +180,8 @@ def test_epoch_seconds_parquet_at_100_hz(tmp_path):
     ds = read_record(p)
     assert ds.attrs["dt"] == 0.01
     np.testing.assert_array_equal(ds["time"].values, np.arange(N) * 0.01)
-    assert ds.attrs["time_offset_s"] == pytest.approx(EPOCH, abs=1e-6)
-    assert ds.attrs["time_origin"] == pd.Timestamp(EPOCH, unit="s", tz="UTC").isoformat()
+    assert ds.attrs["clock_offset_s"] == pytest.approx(EPOCH, abs=1e-6)
+    assert "time_origin" not in ds.attrs  # Unix, GPS or LabVIEW seconds: not guessed
     d = np.diff(ds["time"].values)
     assert np.abs(d - ds.attrs["dt"]).max() < 1e-14  # another record's dt compares exactly
 
@@ -198,13 +198,13 @@ def test_epoch_seconds_in_memory_and_netcdf_round_trip(tmp_path):
     ds = record_from_arrays(_epoch_times(), {"TTDspFA": np.ones(N)})
     assert ds.attrs["dt"] == pytest.approx(0.01, rel=1e-8)
     assert check_record(ds) == pytest.approx(0.01, rel=1e-8)
-    assert ds["time"].values[0] == 0.0 and ds.attrs["time_offset_s"] == pytest.approx(EPOCH)
+    assert ds["time"].values[0] == 0.0 and ds.attrs["clock_offset_s"] == pytest.approx(EPOCH)
     back = read_record(write_record(ds, tmp_path / "epoch.nc"))
     np.testing.assert_allclose(back["time"].values, ds["time"].values, rtol=0, atol=1e-9)
-    assert back.attrs["time_offset_s"] == pytest.approx(EPOCH)
+    assert back.attrs["clock_offset_s"] == pytest.approx(EPOCH)
     # an epoch-time NetCDF written elsewhere is re-based on reading as well
     raw = ds.assign_coords(time=ds["time"].values + EPOCH)
-    raw.attrs.pop("time_offset_s")
+    raw.attrs.pop("clock_offset_s")
     raw.to_netcdf(tmp_path / "raw.nc")
     again = read_record(tmp_path / "raw.nc")
     assert again["time"].values[0] == 0.0 and again.attrs["dt"] == 0.01
@@ -337,3 +337,17 @@ def test_table_time_with_a_non_time_unit_is_refused(tmp_path):
     _write_csv(p, "Time,TTDspFA", ["(m),(m)", "0,1", "1,1"])
     with pytest.raises(InputDataError, match=r"m\.csv: column 'Time' has unit 'm'"):
         read_record(p)
+
+
+@pytest.mark.parametrize("times, dt", [
+    (EPOCH + np.arange(400) * 30.0, 30.0),              # coarse float clock: no regrid needed
+    ((1_700_000_000 + np.arange(400) * 1).astype(np.int64), 1.0),   # integer epoch seconds
+    (2.0e7 + np.arange(400) * 1.0, 1.0),               # seconds of the year
+    (EPOCH + np.arange(200) / 60.0, 1.0 / 60.0),       # 60 Hz: a whole rate, not a decimal
+])
+def test_clock_times_always_start_at_zero(times, dt):
+    ds = record_from_arrays(times, {"TTDspFA": np.ones(times.size)})
+    assert ds["time"].values[0] == 0.0
+    assert ds.attrs["clock_offset_s"] == pytest.approx(float(times[0]))
+    assert ds.attrs["dt"] == pytest.approx(dt, rel=1e-12)
+    np.testing.assert_allclose(np.diff(ds["time"].values), dt, rtol=1e-9)

@@ -797,10 +797,14 @@ def check_scoring_window(ds: xr.Dataset, t_min: float, *, wind_truth: str = "RtV
     span = float(t[k][-1] - t[k][0]) if k.sum() >= 2 else 0.0
     if span < min_seconds:
         src = ds.attrs.get("source", "record")
+        clock = ds.attrs.get("clock_offset_s")
+        note = (f"; its clock times are counted from the first sample (clock_offset_s = "
+                f"{clock:.10g} s), so give t_min in seconds from the start"
+                if clock is not None else "")
         raise InputDataError(
             f"{src}: the scored window t >= {t_min:g} s holds {span:.3g} s of record "
-            f"(it spans {t[0]:.6g}-{t[-1]:.6g} s); at least {min_seconds:g} s are needed: "
-            "lower --t-min (the start-up transient of a simulation lasts about 60 s)")
+            f"(it spans {t[0]:.6g}-{t[-1]:.6g} s){note}; at least {min_seconds:g} s are "
+            "needed: lower --t-min (the start-up transient of a simulation lasts about 60 s)")
 
 
 def score(out: xr.Dataset, ds: xr.Dataset, *, t_min: float = 60.0,
@@ -1032,6 +1036,9 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     out.attrs["turbine_fingerprint"] = json.dumps(t.fingerprint())
     out.attrs["seed"] = seed
     out.attrs["thrust_scale"] = kT
+    for k in ("clock_offset_s", "time_origin"):  # the estimates can go back on the clock
+        if k in ds.attrs:
+            out.attrs[k] = ds.attrs[k]
     out.attrs["torque_scale"] = kQ
     out.attrs["dynamic_correction"] = int("dynamic_correction" in cal)
     out.attrs["source"] = str(ds.attrs.get("source", ""))

@@ -157,19 +157,44 @@ def _check_time(t: np.ndarray, source: str, rtol: float, res: float = 0.0) -> fl
 # since the start of a run (epoch seconds): they are stored relative to the first sample,
 # where float64 resolves them to 1e-13 s instead of 2.4e-7 s at 1.7e9 s
 _REBASE_ABOVE_S = 1e6
-# Unix times within this range (1990-2100) also get an ISO ``time_origin``
-_UNIX_RANGE_S = (6.3e8, 4.1e9)
+
+
+def _is_clock(t: np.ndarray) -> bool:
+    return t.size > 0 and bool(np.isfinite(t[0])) and abs(float(t[0])) > _REBASE_ABOVE_S
+
+
+def _nice_interval(dt: float, tol: float) -> float:
+    """A decimal (0.01 s) or whole-rate (1/60 s) interval within ``tol`` of ``dt``, or dt."""
+    cands = [round(dt, 9)]
+    if dt > 0 and round(1.0 / dt):
+        cands.append(1.0 / round(1.0 / dt))
+    best = min(cands, key=lambda c: abs(dt - c))  # the nearer of the two readings
+    return float(best) if abs(dt - best) <= tol else dt
+
+
+def _rebase_clock(t: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+    """Clock times (first sample beyond :data:`_REBASE_ABOVE_S`) counted from the first.
+
+    Returns the times and ``{"clock_offset_s": t0}`` (empty for times since a start).
+    The clock's zero is not guessed (Unix, GPS and LabVIEW seconds all look alike), so
+    no date is set; a datetime or a CF "since" unit gives ``time_origin`` instead.
+    """
+    t = np.asarray(t, dtype=float)
+    if not _is_clock(t):
+        return t, {}
+    t0 = float(t[0])
+    return t - t0, {"clock_offset_s": t0}
 
 
 def _regrid(t: np.ndarray) -> tuple[np.ndarray, float, dict[str, Any]]:
     """Least-squares uniform grid ``t0 + k dt`` through the given times.
 
-    Returns the grid, dt and the attributes to add: a clock time (first sample beyond
-    :data:`_REBASE_ABOVE_S`, e.g. epoch seconds) is re-based to start at 0, with the
-    subtracted value in ``time_offset_s`` (and ``time_origin`` as ISO 8601 UTC when it
-    reads as a Unix time). Otherwise every interval would carry the float spacing at
-    |t| (2.4e-7 s at 1.7e9 s), and a sample time compared with another record's
-    (a model's, a calibration's) would differ by it.
+    Returns the grid, dt and the attributes to add. Clock times are re-based to start
+    at 0 (:func:`_rebase_clock`); their fitted dt still carries the clock's rounding (the
+    float spacing at |t| over the record's span), so a decimal or whole-rate interval
+    within that is restored, as the times cannot tell them apart. Otherwise every
+    interval would carry the float spacing at |t| (2.4e-7 s at 1.7e9 s), and a sample
+    time compared with another record's (a model's, a calibration's) would differ by it.
     """
     t = np.asarray(t, dtype=float)
     k = np.arange(t.size, dtype=float)
@@ -180,20 +205,10 @@ def _regrid(t: np.ndarray) -> tuple[np.ndarray, float, dict[str, Any]]:
     if abs(a) < 1e-6 * abs(dt):
         a = 0.0
     t0 = float(t[0])
-    if abs(t0) > _REBASE_ABOVE_S:
-        # the fitted dt still carries the clock's rounding (the float spacing at |t| over
-        # the record's span): a decimal interval (0.01 s) within that of dt is restored,
-        # as the times cannot tell them apart
-        nice = round(dt, 9)
+    if _is_clock(t):
         tol = max(1e-9 * abs(dt), 4.0 * _resolution(t) / max(t.size - 1, 1))
-        if abs(dt - nice) <= tol:
-            dt = nice
-        attrs: dict[str, Any] = {"time_offset_s": t0 + a}
-        if _UNIX_RANGE_S[0] <= t0 <= _UNIX_RANGE_S[1]:
-            import pandas as pd
-
-            attrs["time_origin"] = pd.Timestamp(t0 + a, unit="s", tz="UTC").isoformat()
-        return dt * k, float(dt), attrs
+        dt = _nice_interval(float(dt), tol)
+        return dt * k, float(dt), {"clock_offset_s": t0 + a}
     return t0 + (a + dt * k), float(dt), {}
 
 
@@ -410,10 +425,11 @@ def _build(time: np.ndarray, columns: Mapping[str, np.ndarray], units: Mapping[s
     res = max(res, _resolution(time))
     time = time.astype(float)
     dt = _check_time(time, source, rtol, res)
-    rebased: dict[str, Any] = {}
     if regrid or _needs_regrid(dt, res, rtol):
         # least squares through all stored times: rounding of the endpoints alone would bias dt
         time, dt, rebased = _regrid(time)
+    else:
+        time, rebased = _rebase_clock(time)
     names = list(columns)
     wanted = _wanted(channels)
     if wanted is not None:
@@ -455,7 +471,9 @@ def record_from_arrays(time: np.ndarray, data: Mapping[str, np.ndarray],
     ----------
     time : array_like of shape (n,) (s)
         Uniformly spaced sample times. Times whose float resolution matters (epoch
-        seconds, float32) are re-gridded to the least-squares ``t0 + k dt``.
+        seconds, float32) are re-gridded to the least-squares ``t0 + k dt``; clock times
+        (first sample beyond 1e6 s) start at 0, the subtracted value in
+        ``attrs["clock_offset_s"]``.
     data : mapping of str to array_like of shape (n,)
         Channel name -> values in the units given by `units`.
     units : mapping of str to str, optional
@@ -745,7 +763,8 @@ def _set_time(ds: xr.Dataset, source: str) -> xr.Dataset:
 
     Times that are already float seconds are kept as stored (dtype included) unless
     their float resolution matters (epoch seconds, float32), in which case they are
-    re-gridded to ``t0 + k dt``.
+    re-gridded to ``t0 + k dt``; clock times (first sample beyond 1e6 s) start at 0
+    (``attrs["clock_offset_s"]``).
     """
     tvar = ds["time"]
     raw = np.asarray(tvar.values)
@@ -756,10 +775,12 @@ def _set_time(ds: xr.Dataset, source: str) -> xr.Dataset:
     dt = _check_time(t, source, _DT_RTOL_EXACT, res)
     converted = (origin is not None or raw.dtype.kind not in "iuf"
                  or not np.array_equal(t, raw))
-    rebased: dict[str, Any] = {}
     if _needs_regrid(dt, res, _DT_RTOL_EXACT):
         t, dt, rebased = _regrid(t)
         converted = True
+    else:
+        t, rebased = _rebase_clock(t)
+        converted = converted or bool(rebased)
     if converted:
         attrs = {k: v for k, v in tvar.attrs.items() if k not in ("units", "calendar")}
         attrs["units"] = "s"
@@ -932,7 +953,9 @@ def read_record(path: str | Path, *, channels: Iterable[str] | str | None = None
     strings (CSV): datetimes and CF times become seconds since the first sample, whose
     date is kept in ``attrs["time_origin"]`` (ISO 8601). Times whose float resolution
     matters (epoch seconds, float32) are checked against that resolution and
-    re-gridded to the least-squares ``t0 + k dt``. In tables, empty unnamed columns
+    re-gridded to the least-squares ``t0 + k dt``. Clock times (a first sample beyond
+    1e6 s, e.g. epoch seconds) are counted from the first sample too, the subtracted
+    value in ``attrs["clock_offset_s"]``. In tables, empty unnamed columns
     (trailing separators) are dropped silently, and text or datetime columns other
     than the time are dropped with a :class:`RecordWarning` (unless requested in
     `channels`: then they are an error).
