@@ -155,3 +155,30 @@ def test_case_warnings_are_kept_and_reported_once(tmp_path):
         warns = json.loads(p.read_text())["warnings"]
         first = next(w for w in warns if w["message"].startswith("calibration"))
         assert first["count"] == 2  # repeated inside the case: counted, stored once
+
+
+def numbered_warning_case(spec, cfg, model, *, nc_dir=None, key=None):
+    import warnings
+
+    warnings.warn(f"scale {spec['wind_speed'] / 10:.2f} is far from 1", RuntimeWarning,
+                  stacklevel=1)
+    return fake_case(spec, cfg, model)
+
+
+def test_case_warnings_differing_in_numbers_are_one_kind(tmp_path):
+    with pytest.warns(RuntimeWarning) as record:
+        run_campaign(CAMPAIGN, tmp_path / "c", workers=0, progress=False,
+                     case_runner=numbered_warning_case)
+    mine = [str(w.message) for w in record if w.category is RuntimeWarning]
+    assert len(mine) == 1 and "2 cases" in mine[0]
+    assert len(_status(tmp_path / "c")["warnings"]) == 2  # status.json keeps each message
+
+
+def test_the_callers_error_filter_still_fails_a_case(tmp_path):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        res = run_campaign(CAMPAIGN, tmp_path / "e", workers=0, progress=False,
+                           case_runner=numbered_warning_case)
+    assert res.failed == 2 and not res.complete

@@ -404,3 +404,24 @@ def test_the_tower_level_warning_comes_once(files: Path):
     assert r.exit_code == 0, r.output
     level = [w for w in caught if "mean thrust" in str(w.message)]
     assert len(level) == 1, [str(w.message) for w in level]
+
+
+def test_an_epoch_time_record_keeps_its_clock_in_the_estimate_file(files: Path):
+    from towerwind.io import read_record
+
+    runner = CliRunner()
+    _ensure_model(runner, files)
+    ds = read_record(files / "test.nc")
+    clock = ds.assign_coords(time=ds["time"].values + 1.7e9)
+    clock.to_netcdf(files / "clock.nc")
+    r = runner.invoke(app, ["estimate", str(files / "clock.nc"), "--turbine", "windpact-1.5mw",
+                            "--model", str(files / "tower.json"), "--t-min", "30", "--json",
+                            "--out", str(files / "clock_est.nc")])
+    assert r.exit_code == 0, r.output
+    out = read_record(files / "clock_est.nc")
+    assert out["time"].values[0] == 0.0
+    assert out.attrs["clock_offset_s"] == pytest.approx(1.7e9)
+    r = runner.invoke(app, ["estimate", str(files / "clock.nc"), "--turbine", "windpact-1.5mw",
+                            "--model", str(files / "tower.json"), "--t-min", "1700000030",
+                            "--out", str(files / "clock_est2.nc")])
+    assert r.exit_code != 0 and "clock_offset_s" in str(r.exception)

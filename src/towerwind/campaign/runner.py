@@ -21,6 +21,8 @@ the return value say ``complete=False`` while any case is missing.
 from __future__ import annotations
 
 import json
+import re
+import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -296,6 +298,13 @@ def run_campaign(
 
 #: Distinct warnings kept per case (the rest are counted).
 MAX_CASE_WARNINGS = 20
+#: Distinct warnings re-issued at the end of a run (all are in status.json).
+MAX_REISSUED_WARNINGS = 10
+
+# warnings.catch_warnings swaps process-global state: two cases recording at once in
+# one process (a Dask worker with several threads) would take each other's warnings
+_WARNINGS_LOCK = threading.Lock()
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
 def _call(runner: Callable, spec: dict, cfg: dict, model: str | None, nc_dir: str | None,
@@ -303,13 +312,16 @@ def _call(runner: Callable, spec: dict, cfg: dict, model: str | None, nc_dir: st
     """Run one case; return its rows and the distinct warnings it raised.
 
     The warnings travel back with the result: in a Dask worker they would go to the
-    worker's stderr (unformatted, or nowhere on a remote cluster), and worker threads
-    do not keep the caller's warning filters.
+    worker's stderr (unformatted, or nowhere on a remote cluster). The caller's filters
+    still apply ("error" fails the case, "ignore" drops); warnings they do not match are
+    all recorded. Cases of one process record one at a time.
     """
     import warnings
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with _WARNINGS_LOCK, warnings.catch_warnings(record=True) as caught:
+        # lowest priority: a warning no filter matches is recorded every time, not once
+        # per code location (the next case would otherwise not see it)
+        warnings.filterwarnings("always", append=True)
         rows = runner(spec, cfg, model, nc_dir=nc_dir, key=key)
     seen: dict[tuple[str, str], dict[str, Any]] = {}
     for w in caught:
@@ -339,13 +351,26 @@ def _warning_category(name: str) -> type[Warning]:
 
 
 def _reemit_warnings(by_message: dict[tuple[str, str], list[str]]) -> None:
-    """Each distinct case warning once, in this process, naming how many cases raised it."""
+    """Each kind of case warning once, in this process, naming how many cases raised it.
+
+    Messages that differ only in their numbers (a scale, a case's wind) are one kind;
+    at most :data:`MAX_REISSUED_WARNINGS` kinds are re-issued, status.json has them all.
+    """
     import warnings
 
+    kinds: dict[tuple[str, str], tuple[str, list[str]]] = {}
     for (category, message), labels in by_message.items():
-        where = (f"case {labels[0]}" if len(labels) == 1
-                 else f"{len(labels)} cases, e.g. {labels[0]}")
+        k = (category, _NUMBER.sub("#", message))
+        first, cases = kinds.setdefault(k, (message, []))
+        cases.extend(labels)
+    items = list(kinds.items())
+    for (category, _), (message, labels) in items[:MAX_REISSUED_WARNINGS]:
+        n = len(dict.fromkeys(labels))
+        where = f"case {labels[0]}" if n == 1 else f"{n} cases, e.g. {labels[0]}"
         warnings.warn(f"{message} [{where}]", _warning_category(category), stacklevel=3)
+    if len(items) > MAX_REISSUED_WARNINGS:
+        warnings.warn(f"{len(items) - MAX_REISSUED_WARNINGS} more kinds of case warnings: "
+                      "see 'warnings' in status.json", UserWarning, stacklevel=3)
 
 
 def _run_dask(todo, args, runner, scheduler, n_workers, record_ok, record_err, bar) -> None:
