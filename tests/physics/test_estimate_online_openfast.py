@@ -127,6 +127,24 @@ def test_a_pitch_in_radians_is_warned_above_rated(model_and_record, openfast_dir
         assert len(hits) == (1 if warned else 0), (case, radians, [str(w.message) for w in hits])
 
 
+def test_a_genuine_small_pitch_just_above_rated_is_not_warned(model_and_record):
+    # steady wind at rated: rated speed and torque with a genuine 0.4-0.6 deg pitch
+    # (the steady rotor needs 0.65 deg at 11.4 m/s) must not read as radians
+    from towerwind.estimate.fused import PITCH_MONITOR_S
+    from towerwind.exceptions import PlausibilityWarning
+
+    path, _ = model_and_record
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    n = int(round(1.2 * PITCH_MONITOR_S / est.model_.dt))
+    pitch = 0.5 + 0.1 * np.sin(np.arange(n) * 0.01)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for k in range(n):
+            est.step(0.36, 12.1, pitch[k], 43093.0)
+    assert not [w for w in caught if issubclass(w.category, PlausibilityWarning)
+                and "radians" in str(w.message)]
+
+
 def test_run_holds_a_nan_pitch_or_torque_as_step_does(model_and_record):
     # a 10-sample NaN gap in GenTq (or one NaN pitch) used to turn every later sample of
     # run() NaN -- 32 000 of 33 001 -- silently; step() held them

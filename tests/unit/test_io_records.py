@@ -344,3 +344,22 @@ def test_parquet_field_metadata_units_are_read(tmp_path):
     with pytest.raises(InputDataError, match="names the unit 'rpm' but its Parquet field "
                                              "metadata says 'rad/s'"):
         read_record(p)
+
+
+def test_parquet_unit_spellings_that_agree_are_accepted(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    n = 100
+    t = np.arange(n) * 0.01
+    schema = pa.schema([pa.field("Time", pa.float64()),
+                        pa.field("GenTq [kNm]", pa.float64(), metadata={"units": "kN-m"}),
+                        pa.field("RotSpeed [RPM]", pa.float64(), metadata={"units": "rpm"}),
+                        pa.field("Other [V]", pa.float64(), metadata={"units": "mV"})])
+    p = tmp_path / "spell.parquet"
+    pq.write_table(pa.table([t, np.full(n, 43.0), np.full(n, 12.1), np.ones(n)],
+                            schema=schema), p)
+    ds = read_record(p, channels=["GenTq", "RotSpeed"])  # 'Other' is not asked for
+    assert set(ds.data_vars) == {"GenTq", "RotSpeed"}
+    with pytest.raises(InputDataError, match="'Other \\[V\\]' names the unit 'V'"):
+        read_record(p)

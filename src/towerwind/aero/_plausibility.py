@@ -120,12 +120,17 @@ def surface_plausibility(surface: xr.Dataset) -> tuple[np.ndarray, list[str]]:
     checks = ((ct > CT_LIMIT, ct, "C_T", f"above {CT_LIMIT:g}, beyond momentum theory with "
                "Buhl's high-induction correction"),
               (cp > CP_LIMIT, cp, "C_P", f"above the Betz limit {CP_LIMIT:.3f}"))
-    bad_any = np.zeros(ct.shape, dtype=bool)
+    # a point without finite coefficients is not a physical one either
+    bad_any = ~(np.isfinite(ct) & np.isfinite(cp))
     for bad, values, name, why in checks:
         if np.any(bad):
             bad_any |= bad
-            out.append(f"{name} up to {float(np.max(values[bad])):.4g} is {why} at "
+            out.append(f"{name} up to {float(np.nanmax(values[bad])):.4g} is {why} at "
                        f"{int(np.count_nonzero(bad))} of {values.size} points (TSR "
                        f"{L[bad].min():.3g} to {L[bad].max():.3g}, pitch {B[bad].min():.3g} "
                        f"to {B[bad].max():.3g} deg); those points are not physical")
+    nonfinite = ~(np.isfinite(ct) & np.isfinite(cp))
+    if np.any(nonfinite):
+        out.append(f"{int(np.count_nonzero(nonfinite))} of {ct.size} points have no finite "
+                   "C_T or C_P")
     return ~bad_any, out

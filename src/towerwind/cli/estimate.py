@@ -153,10 +153,10 @@ def register(app: typer.Typer) -> None:
                        and bool(np.all(tm.mean_observable()))]
             if untuned:
                 typer.secho(f"note: the model's calibration holds no tuned settings for "
-                            f"{', '.join(untuned)} (a model file from before round 14): they "
-                            "run with the defaults; identify again, or give "
-                            "--calibration-record, to tune them", fg=typer.colors.YELLOW,
-                            err=True)
+                            f"{', '.join(untuned)} (a model file from before round 14, or "
+                            "calibrated on a record without RtAeroFxh): they run with the "
+                            "defaults; give --calibration-record with RtAeroFxh, or identify "
+                            "again, to tune them", fg=typer.colors.YELLOW, err=True)
         if cal is not None:
             hint = (" (made anew on every run: `towerwind identify --turbine ...` stores it in "
                     "the model file)" if cal_source.startswith("made on") else "")

@@ -251,9 +251,9 @@ def _refuse_unusable(model, vaf, ds, *, t_min, t_max, decimate) -> None:
         advice.append("keep the Nyquist frequency well above the tower's first mode (lower "
                       "--decimate)")
     elif nyq > 20.0:
-        advice.append("try a lower sample rate (--decimate 2-4; the default is 2): at "
-                      f"{2 * nyq:.3g} Hz the fit spends its order on the noise above the "
-                      "tower's modes")
+        advice.append(f"try a lower sample rate (--decimate {2 * decimate} or more; this "
+                      f"run used {decimate}): at {2 * nyq:.3g} Hz the fit spends its order "
+                      "on the noise above the tower's modes")
     advice.append("check the input and output channels")
     raise ModelError(
         f"identified model is not usable: {' and '.join(problems)}. It used {used:.0f} s of "
@@ -280,6 +280,6 @@ def _record_turbine(ds) -> str | None:
 def _absolute(path: Path) -> str:
     """The record's path as stored in a model file: absolute, so it outlives the cwd."""
     try:
-        return str(Path(path).resolve())
+        return str(Path(path).absolute())
     except OSError:
         return str(path)

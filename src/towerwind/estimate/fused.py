@@ -67,6 +67,8 @@ MONITOR_STEPS = 500
 PITCH_MONITOR_S = 60.0
 #: blocks watched at most, until one runs at rated speed and torque 90 % of the time
 PITCH_MONITOR_BLOCKS = 10
+#: a pitch that never exceeds this (deg) in such a block is warned as radians
+PITCH_MONITOR_MAX_DEG = 0.5
 
 _RPM = math.pi / 30.0
 _DEG = math.pi / 180.0
@@ -578,9 +580,9 @@ class FusedEstimator:
         radians (0-0.4) looks like a plausible pitch in degrees; it shows only above rated,
         where the pitch must move. The first block of :data:`PITCH_MONITOR_S` operating
         seconds (of at most :data:`PITCH_MONITOR_BLOCKS`) with the rotor at rated speed and
-        torque in 90 % of its steps decides: a pitch that never exceeds 1 deg there is
-        warned (as :func:`towerwind.estimate.pipeline.check_record_plausibility` does for
-        records). On the shared OpenFAST records no 60-s window of genuine degrees would
+        torque in 90 % of its steps decides: a pitch that never exceeds
+        :data:`PITCH_MONITOR_MAX_DEG` there is warned (as
+        :func:`towerwind.estimate.pipeline.check_record_plausibility` does for records). On the shared OpenFAST records no 60-s window of genuine degrees would
         be warned.
         """
         if not (rpm > 0 and rpm == rpm):
@@ -595,7 +597,9 @@ class FusedEstimator:
             if not pw[0]:
                 n = max(1, round(PITCH_MONITOR_S / self.model_.dt))
                 if pw[1] >= 0.9 * n:  # a block above rated decides, once
-                    if pw[2] < 1.0:
+                    # 0.5 deg: the steady rotor needs 0.65 deg at rated wind (5 MW), so a
+                    # genuine pitch held at rated torque and speed stays above it
+                    if pw[2] < PITCH_MONITOR_MAX_DEG:
                         warnings.warn(
                             f"the rotor ran at rated speed and torque (above rated wind) for "
                             f"{100 * pw[1] / n:.0f} % of {PITCH_MONITOR_S:g} s but pitch_deg "

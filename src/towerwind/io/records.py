@@ -844,11 +844,25 @@ def _read_netcdf(path: Path, channels, source: str, nan: str = "raise") -> xr.Da
 _ARROW_UNIT_KEYS = (b"units", b"unit")
 
 
-def _parquet_field_units(schema: Any, names: list[str], source: str) -> list[str] | None:
+def _same_unit(a: str, b: str) -> bool:
+    """Whether two unit spellings mean the same ("kNm" and "kN-m", "RPM" and "rpm")."""
+    if a.strip() == b.strip():
+        return True
+    from towerwind.io.channels import si_conversion
+
+    try:
+        return si_conversion(a) == si_conversion(b)
+    except InputDataError:
+        return False
+
+
+def _parquet_field_units(schema: Any, names: list[str], source: str,
+                         channels: Iterable[str] | str | None = None) -> list[str] | None:
     """Units per column from the Arrow field metadata (``{"units": "rad/s"}``), or None.
 
     A unit in the column name ("RotSpeed [rpm]") and a different one in the metadata are
-    refused: one of them is wrong, and which one cannot be told.
+    refused: one of them is wrong, and which one cannot be told (spellings of the same
+    unit agree; only the time and the requested `channels` are checked).
     """
     found = {}
     for i, field in enumerate(schema):
@@ -858,11 +872,14 @@ def _parquet_field_units(schema: Any, names: list[str], source: str) -> list[str
             found[i] = u.decode("utf-8", "replace").strip()
     if not found:
         return None
+    wanted = _wanted(channels)
     row = []
     for i, name in enumerate(names):
-        header = _split_header(name)[1]
+        clean, header = _split_header(name)
         meta_u = found.get(i)
-        if header and meta_u and header.strip("()[]").strip() != meta_u:
+        checked = wanted is None or clean in wanted or clean in _TIME_NAMES
+        if (checked and header and meta_u
+                and not _same_unit(header.strip("()[]").strip(), meta_u)):
             raise InputDataError(
                 f"{source}: column {name!r} names the unit {header!r} but its Parquet field "
                 f"metadata says {meta_u!r}; give one of them")
@@ -890,7 +907,8 @@ def _read_parquet(path: Path, channels, source: str, nan: str = "raise") -> xr.D
         names = [str(n) for n in table.column_names]
         arrays = [column(i) for i in range(table.num_columns)]
         t, cols, units, res, origin = _columns_from_table(
-            names, arrays, _parquet_field_units(table.schema, names, source), source, channels)
+            names, arrays, _parquet_field_units(table.schema, names, source, channels),
+            source, channels)
         return _build(t, cols, units, source, None, channels,
                       _DT_RTOL_EXACT, regrid=False, res=res, nan=nan, origin=origin)
     info = json.loads(meta)

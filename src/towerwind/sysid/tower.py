@@ -455,6 +455,7 @@ def _absolute_source(source: str) -> str:
 
     p = Path(source)
     try:
-        return str(p.resolve()) if p.is_file() else source
+        # absolute, not resolved: a symlinked data folder keeps the path the user gave
+        return str(p.absolute()) if p.is_file() else source
     except OSError:
         return source
