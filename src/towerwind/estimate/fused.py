@@ -582,8 +582,8 @@ class FusedEstimator:
         seconds (of at most :data:`PITCH_MONITOR_BLOCKS`) with the rotor at rated speed and
         torque in 90 % of its steps decides: a pitch that never exceeds
         :data:`PITCH_MONITOR_MAX_DEG` there is warned (as
-        :func:`towerwind.estimate.pipeline.check_record_plausibility` does for records). On the shared OpenFAST records no 60-s window of genuine degrees would
-        be warned.
+        :func:`towerwind.estimate.pipeline.check_record_plausibility` does for records).
+        On the shared OpenFAST records no 60-s window of genuine degrees would be warned.
         """
         if not (rpm > 0 and rpm == rpm):
             return
