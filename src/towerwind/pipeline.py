@@ -452,6 +452,9 @@ def identify_tower_model(record: xr.Dataset | str | Path, *, input: str = "RtAer
     output : str
         Tower channel (``TTDspFA`` m, ``YawBrTAxp`` m/s^2, ``TwrBsMyt``).
     method : {"n4sid", "pbsid"}
+        Default ``"n4sid"``, the thesis's method (the demo and the campaign keep it);
+        :func:`towerwind.sysid.identify_tower` and ``towerwind identify`` default to
+        ``"pbsid"``, which is consistent in closed loop (docs/sysid.md).
     order : int or "auto"
     decimate : int
         Anti-aliased decimation before identification (the model's dt is
@@ -477,11 +480,14 @@ def identify_tower_model(record: xr.Dataset | str | Path, *, input: str = "RtAer
     """
     from towerwind.io import read_record
     from towerwind.sysid import identify_tower
+    from towerwind.sysid.identify import IdentificationWarning
 
     ds = read_record(record) if isinstance(record, str | Path) else record
     tobj = _turbine(turbine) if turbine is not None else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        # except what says the identification itself is weak (a short horizon, ...)
+        warnings.simplefilter("default", IdentificationWarning)
         model = identify_tower(ds, input=input, output=output, method=method, order=order,
                                decimate=decimate, t_min=t_min, t_max=t_max, turbine=tobj,
                                wind_channel=wind_channel, **kwargs)
@@ -726,7 +732,7 @@ def run_estimators(record: xr.Dataset, turbine: Any, model: Any, *,
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         out = estimate_record(ds, turbine=t, model=tm, methods=tuple(methods),
-                              calibration=dict(calibration) if calibration else None,
+                              calibration=dict(calibration) if calibration else {},
                               noise=dict(noise) if noise else None, seed=int(seed), **kwargs)
     if inverse is not None and "RtAeroFxh_rls_est" in out:
         kT = float((calibration or {}).get("thrust_scale", 1.0))

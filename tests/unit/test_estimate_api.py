@@ -252,3 +252,36 @@ def test_from_model_applies_the_stored_calibration(tmp_path):
     assert own.forgetting_factor_ == 0.99  # what the caller gives wins
     plain = ThrustEstimator.from_model(p, method="rls", inverse=inv, use_calibration=False)
     assert plain.forgetting_factor_ != 0.95 and plain.inverse.thrust_scale == 1.0
+
+
+def test_a_step_without_rotor_speed_flags_the_missing_input_when_a_wind_is_expected():
+    inv = TableInverse(AeroSurface.from_turbine("nrel-5mw"))
+    est = ThrustEstimator(_model(turbine="nrel-5mw"), inverse=inv).fit()
+    e = est.step(0.3)
+    assert math.isfinite(e.thrust) and math.isnan(e.wind) and e.flag == 3
+    plain = ThrustEstimator(_model()).fit()  # no inverse: thrust only, nothing missing
+    assert plain.step(0.3).flag == 0
+
+
+def test_the_documented_entry_points_are_importable_where_the_docs_say():
+    import towerwind
+    from towerwind.estimate import (  # noqa: F401
+        estimate_record,
+        identify_modal_tower,
+        model_calibration,
+        tune_thrust_estimator,
+    )
+
+    assert callable(towerwind.aero.rotor_loads) and callable(towerwind.sysid.identify_tower)
+    with pytest.raises(AttributeError):
+        towerwind.no_such_module  # noqa: B018
+
+
+def test_a_single_method_may_be_named_as_a_string():
+    from towerwind.estimate.pipeline import estimate_record
+
+    ds = xr.Dataset({"RotSpeed": ("time", np.zeros(10), {"units": "rpm"})},
+                    coords={"time": np.arange(10) * 0.01})
+    # "fused" is one method (not the letters): the parked record then says so
+    with pytest.raises(NotOperatingError):
+        estimate_record(ds, turbine="nrel-5mw", methods="fused")

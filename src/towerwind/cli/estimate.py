@@ -173,7 +173,7 @@ def register(app: typer.Typer) -> None:
         methods = tuple(method)
         run = tuple(dict.fromkeys(methods + ("rotor-ekf",)))
         est = estimate_record(ds, turbine=t, model=tm, methods=run, surface=surf,
-                              calibration=cal, noise=noise, seed=seed,
+                              calibration=cal if cal is not None else {}, noise=noise, seed=seed,
                               measurement=measurement)
         uncal = ()
         if cal is not None:
@@ -184,7 +184,8 @@ def register(app: typer.Typer) -> None:
                 # would come again with other (uncalibrated) numbers
                 warnings.simplefilter("ignore", PlausibilityWarning)
                 base = estimate_record(ds, turbine=t, model=tm, methods=uncal, surface=surf,
-                                       noise=noise, seed=seed, measurement=measurement)
+                                       calibration={}, noise=noise, seed=seed,
+                                       measurement=measurement)
             for m in uncal:
                 for q in ("RtVAvgxh", "RtAeroFxh"):
                     if f"{q}_{m}_est" in base:

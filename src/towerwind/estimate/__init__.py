@@ -22,7 +22,13 @@ from towerwind.estimate.inverse_aero import (
 )
 from towerwind.estimate.rotor import RotorEKF
 from towerwind.estimate.thrust import DEFAULTS, Estimate, ThrustEstimator, UnobservableMeanWarning
-from towerwind.estimate.tower import MEASUREMENT_CHANNELS, TowerModel, default_measurement_noise
+from towerwind.estimate.tower import (
+    MEASUREMENT_CHANNELS,
+    TowerModel,
+    default_measurement_noise,
+    identify_modal_tower,
+)
+from towerwind.estimate.tuning import tune_thrust_estimator
 
 __all__ = [
     "DEFAULTS",
@@ -43,5 +49,18 @@ __all__ = [
     "calibrate_scales",
     "calibrate_thrust_scale",
     "default_measurement_noise",
+    "estimate_record",
+    "identify_modal_tower",
     "load_inverse",
+    "model_calibration",
+    "tune_thrust_estimator",
 ]
+
+
+def __getattr__(name: str):
+    # the record-level pipeline imports the I/O and evaluation layers: loaded on first use
+    if name in ("estimate_record", "model_calibration", "calibrate"):
+        from towerwind.estimate import pipeline
+
+        return getattr(pipeline, name)
+    raise AttributeError(f"module 'towerwind.estimate' has no attribute {name!r}")

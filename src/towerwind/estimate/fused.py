@@ -245,6 +245,12 @@ class FusedEstimator:
             kwargs.setdefault("correction", cal.get("dynamic_correction"))
             if kwargs.get("correction") is not None:
                 kwargs.setdefault("thrust_correction", cal.get("thrust_correction"))
+        elif calibrated and "thrust_scale" not in kwargs and "correction" not in kwargs:
+            # the CLI says "calibration: none"; the online API should not be quieter
+            warnings.warn(f"{tm.source or 'tower model'} carries no calibration: the fused "
+                          "estimator runs on the steady BEM as it is (about 0.45 instead of "
+                          "0.37 m/s RMSE on the OpenFAST 5 MW records); identify with "
+                          "--turbine, or calibrate, to store one", UserWarning, stacklevel=2)
         return cls(tm, turbine, **kwargs).fit()
 
     def _p(self, name: str) -> float:

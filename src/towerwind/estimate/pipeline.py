@@ -915,7 +915,9 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     calibration : dict, optional
         ``thrust_scale``/``torque_scale`` (see :func:`calibrate`); default 1 (none).
         Method ``fused-dyn`` needs its ``dynamic_correction``; ``fused`` uses it when
-        present.
+        present. A calibration stored in the model file is not applied here (warned
+        when None is given): :func:`model_calibration` returns it; ``{}`` runs
+        uncalibrated on purpose.
     noise : dict, optional
         Sensor noise sigma per tower channel (SI) added before estimation.
     seed : int
@@ -943,9 +945,19 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     from towerwind.io import channel_si
     from towerwind.turbine import Turbine, load_turbine
 
+    if isinstance(methods, str):
+        methods = (methods,)  # "fused", not the letters f, u, s, e, d
     bad = [m for m in methods if m not in METHODS]
     if bad:
         raise ConfigurationError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
+    if calibration is None and model is not None:
+        stored = getattr(TowerModel.load(model), "meta", {}).get("calibration")
+        if isinstance(stored, dict) and stored:
+            warnings.warn(
+                "the tower model carries a calibration that estimate_record does not apply "
+                "(calibration=None): pass calibration=model_calibration(model, turbine)[0] "
+                "to use it, or calibration={} to run uncalibrated without this warning",
+                UserWarning, stacklevel=2)
     if "RotSpeed" in ds:
         om = channel_si(ds, "RotSpeed")
         if not np.any(om[np.isfinite(om)] > 1e-3):

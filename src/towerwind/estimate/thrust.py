@@ -453,6 +453,10 @@ class ThrustEstimator:
             # the tower still gives the thrust; the flag says the rotor is stopped, as
             # it does with an inverse
             return Estimate(F, math.nan, 1)
+        if self._inv is not None:
+            # an inverse is attached, so a wind is expected: without the rotor speed it is
+            # a missing input, not "ok" (the thrust is still the tower's)
+            return Estimate(F, math.nan, 3)
         return Estimate(F, math.nan, 0 if ok else 4)
 
     # --------------------------------------------------------------- record
