@@ -480,14 +480,13 @@ def identify_tower_model(record: xr.Dataset | str | Path, *, input: str = "RtAer
     """
     from towerwind.io import read_record
     from towerwind.sysid import identify_tower
-    from towerwind.sysid.identify import IdentificationWarning
-
     ds = read_record(record) if isinstance(record, str | Path) else record
     tobj = _turbine(turbine) if turbine is not None else None
     with warnings.catch_warnings():
+        # quiet on purpose: on simulated (noise-free) records every run would say so, and
+        # the stable-model search tries candidates it then drops; identify_tower itself
+        # (and `towerwind identify`) shows these warnings
         warnings.simplefilter("ignore")
-        # except what says the identification itself is weak (a short horizon, ...)
-        warnings.simplefilter("default", IdentificationWarning)
         model = identify_tower(ds, input=input, output=output, method=method, order=order,
                                decimate=decimate, t_min=t_min, t_max=t_max, turbine=tobj,
                                wind_channel=wind_channel, **kwargs)

@@ -153,25 +153,38 @@ def test_run_holds_a_nan_pitch_or_torque_as_step_does(model_and_record):
     ds = ds.isel(time=slice(k0, k0 + 3000))
     g = ds["GenTq"].values.copy()
     g[500:510] = np.nan
+    g[2001] = np.nan  # a NaN torque right after a NaN pitch: each channel holds its own
     p = ds["BldPitch1"].values.copy()
     p[1500] = np.nan
+    p[2000] = np.nan
+    om = ds["RotSpeed"].values.copy()
+    om[1000:1050] = 0.0  # a stop, the blades feathered: never carried over by the hold
+    p[1000:1050] = 90.0
+    p[1050] = np.nan
     gappy = ds.assign(GenTq=("time", g, ds["GenTq"].attrs),
-                      BldPitch1=("time", p, ds["BldPitch1"].attrs))
+                      BldPitch1=("time", p, ds["BldPitch1"].attrs),
+                      RotSpeed=("time", om, ds["RotSpeed"].attrs))
     y, om, pitch, tq, truth = _inputs(gappy)
     est = FusedEstimator.from_model(path, "nrel-5mw")
-    with pytest.warns(UserWarning, match="NaN samples in BldPitch1 1, GenTq 10: held"):
+    with pytest.warns(UserWarning, match="NaN samples in BldPitch1 3, GenTq 11: held"):
         w_run = est.run(gappy, measurements=y)["RtVAvgxh_fused_est"].values
-    assert np.isfinite(w_run).all()
+    turning = om > 0
+    assert np.isfinite(w_run[turning]).all()
     est = FusedEstimator.from_model(path, "nrel-5mw")
-    w_step = np.array([est.step(y[k], om[k], pitch[k], tq[k]) for k in range(om.size)])
-    np.testing.assert_allclose(w_run, w_step, rtol=0, atol=1e-9)
-    assert np.sqrt(np.mean((w_run[200:] - truth[200:]) ** 2)) < 0.6
+    w_step = np.full(om.size, np.nan)
+    for k in range(om.size):
+        try:
+            w_step[k] = est.step(y[k], om[k], pitch[k], tq[k])
+        except NotOperatingError:
+            pass
+    np.testing.assert_allclose(w_run[turning], w_step[turning], rtol=0, atol=1e-9)
+    assert np.sqrt(np.mean((w_run[turning][200:] - truth[turning][200:]) ** 2)) < 0.6
     # the rotor EKF baseline had the same fault (every later sample NaN)
     from towerwind.estimate.rotor import RotorEKF
 
     with pytest.warns(UserWarning, match="held at the last finite value"):
         w_ekf = RotorEKF("nrel-5mw").run(gappy)["RtVAvgxh_rotor_est"].values
-    assert np.isfinite(w_ekf).all()
+    assert np.isfinite(w_ekf[turning]).all()
 
 
 def test_run_restarts_like_step_after_a_stop(model_and_record):

@@ -227,7 +227,7 @@ def test_calibration_low_pass_at_or_above_nyquist_is_the_identity():
 def test_an_inverse_of_another_turbine_is_refused():
     # the NREL 5 MW model with the WindPACT C_T surface gave 29.5 m/s for 13.8 m/s, silently
     inv = TableInverse(AeroSurface.from_turbine("windpact-1.5mw"))
-    with pytest.raises(ModelError, match="the inverse aerodynamics"):
+    with pytest.raises(ModelError, match="the inverse aerodynamics is for a rotor of 35 m"):
         ThrustEstimator(_model(turbine="nrel-5mw"), inverse=inv).fit()
     ThrustEstimator(_model(turbine="nrel-5mw"),
                     inverse=TableInverse(AeroSurface.from_turbine("nrel-5mw"))).fit()

@@ -361,8 +361,7 @@ def _reemit_warnings(by_message: dict[tuple[str, str], list[str]]) -> None:
     kinds: dict[tuple[str, str], tuple[str, list[str]]] = {}
     for (category, message), labels in by_message.items():
         k = (category, _NUMBER.sub("#", message))
-        first, cases = kinds.setdefault(k, (message, []))
-        cases.extend(labels)
+        kinds.setdefault(k, (message, []))[1].extend(labels)
     items = list(kinds.items())
     for (category, _), (message, labels) in items[:MAX_REISSUED_WARNINGS]:
         n = len(dict.fromkeys(labels))

@@ -83,7 +83,7 @@ def register(app: typer.Typer) -> None:
             score,
         )
         from towerwind.estimate.tower import TowerModel
-        from towerwind.exceptions import ConfigurationError, PlausibilityWarning
+        from towerwind.exceptions import ConfigurationError
         from towerwind.io import read_record, write_record
         from towerwind.turbine import load_turbine
 
@@ -182,7 +182,7 @@ def register(app: typer.Typer) -> None:
             with warnings.catch_warnings():
                 # the record's checks were shown by the calibrated run; the tower-level one
                 # would come again with other (uncalibrated) numbers
-                warnings.simplefilter("ignore", PlausibilityWarning)
+                warnings.simplefilter("ignore")
                 base = estimate_record(ds, turbine=t, model=tm, methods=uncal, surface=surf,
                                        calibration={}, noise=noise, seed=seed,
                                        measurement=measurement)

@@ -28,7 +28,6 @@ from towerwind.estimate.tower import (
     default_measurement_noise,
     identify_modal_tower,
 )
-from towerwind.estimate.tuning import tune_thrust_estimator
 
 __all__ = [
     "DEFAULTS",
@@ -63,4 +62,8 @@ def __getattr__(name: str):
         from towerwind.estimate import pipeline
 
         return getattr(pipeline, name)
+    if name == "tune_thrust_estimator":  # imports the evaluation layer (matplotlib)
+        from towerwind.estimate.tuning import tune_thrust_estimator
+
+        return tune_thrust_estimator
     raise AttributeError(f"module 'towerwind.estimate' has no attribute {name!r}")

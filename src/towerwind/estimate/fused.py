@@ -546,16 +546,18 @@ class FusedEstimator:
                 f"{self._om_max_rpm / 3:g} rpm of turbine {self.turbine_.name!r}: wrong units "
                 "(rpm expected) or another turbine")
         held = False
+        # NaN: hold the last finite value of that channel (each on its own, as run does)
+        # rather than let the filter go NaN for good
+        last = self._last_inputs or (None, None)
         if pitch_deg != pitch_deg or generator_torque != generator_torque:
-            # NaN: hold the last finite value rather than let the filter go NaN for good
-            if self._last_inputs is None:
+            p_held = last[0] if pitch_deg != pitch_deg else pitch_deg
+            q_held = last[1] if generator_torque != generator_torque else generator_torque
+            if p_held is None or q_held is None:
                 raise InputDataError(
                     f"pitch_deg={pitch_deg!r}, generator_torque={generator_torque!r}: NaN "
                     "before any finite value, nothing to hold")
-            if pitch_deg != pitch_deg:
-                pitch_deg = self._last_inputs[0]
-            if generator_torque != generator_torque:
-                generator_torque = self._last_inputs[1]
+            self._last_inputs = (p_held, q_held)
+            pitch_deg, generator_torque = p_held, q_held
             held = True
         else:
             self._last_inputs = (pitch_deg, generator_torque)

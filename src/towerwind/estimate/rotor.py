@@ -78,20 +78,27 @@ def hold_operating_inputs(ds: xr.Dataset, pitch: np.ndarray, torque: np.ndarray,
     import warnings
 
     src = ds.attrs.get("source", "record")
+    turning = np.asarray(rotor_speed, float) > 1e-3
     out, notes = [], []
     for name, v in (("BldPitch1", pitch), ("GenTq", torque)):
         v = np.asarray(v, float)
         bad = ~np.isfinite(v)
         if bad.any():
-            if bad.all():
-                raise InputDataError(f"{src}: {name} has no finite sample")
-            n_op = int((bad & (np.asarray(rotor_speed, float) > 1e-3)).sum())
-            if n_op:
-                notes.append(f"{name} {n_op}")
-            idx = np.where(~bad, np.arange(v.size), 0)
+            # held from the last finite sample of a turning rotor, as step holds it: what
+            # a stopped turbine reports (feathered pitch, no torque) is never carried over
+            src_ok = ~bad & turning
+            if not src_ok.any():
+                raise InputDataError(f"{src}: {name} has no finite sample while the rotor "
+                                     "turns")
+            fill = bad & turning
+            if fill.any():
+                notes.append(f"{name} {int(fill.sum())}")
+            idx = np.where(src_ok, np.arange(v.size), -1)
             np.maximum.accumulate(idx, out=idx)
-            v = v[idx]
-            v[: int(np.argmax(~bad))] = v[int(np.argmax(~bad))]
+            first = int(np.argmax(src_ok))
+            idx[idx < 0] = first
+            v = v.copy()
+            v[fill] = v[idx[fill]]
         out.append(v)
     if notes:
         as_ = f" (as {like} does)" if like else ""

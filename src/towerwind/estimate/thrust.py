@@ -198,6 +198,33 @@ class ThrustEstimator:
                 kwargs["inverse"] = inv.with_thrust_scale(float(k_t))
         return cls(tm, method=method, **kwargs).fit()
 
+    def _check_inverse_rotor(self, m: TowerModel) -> None:
+        """Refuse an inverse whose rotor is not the model's turbine's (by tip radius).
+
+        Another turbine's C_T surface gives a wind off by a factor, silently (the WindPACT
+        surface with a 5 MW model: 29.5 m/s for 13.8 m/s). Compared by geometry, not by
+        name: a deck of the same turbine has another name. Skipped when the model's
+        turbine cannot be loaded.
+        """
+        r_inv = getattr(self.inverse, "tip_radius", None)
+        if not m.turbine or r_inv is None:
+            return
+        from towerwind.exceptions import TurbineError
+        from towerwind.turbine import load_turbine
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                r_model = float(load_turbine(m.turbine).rotor.tip_radius)
+        except (TurbineError, ConfigurationError, OSError, ValueError):
+            return
+        if abs(float(r_inv) - r_model) > 0.01 * r_model:
+            raise ModelError(
+                f"the inverse aerodynamics is for a rotor of {float(r_inv):.4g} m tip radius "
+                f"({getattr(self.inverse, 'turbine', '?')!r}), the tower model for turbine "
+                f"{m.turbine!r} with {r_model:.4g} m: build the inverse from the model's "
+                "turbine")
+
     def _param(self, name: str) -> float:
         v = getattr(self, name)
         return DEFAULTS[name] if v is None else float(v)
@@ -274,10 +301,7 @@ class ThrustEstimator:
         self._inv = None
         self.rho_ = None
         if self.inverse is not None:
-            inv_turbine = getattr(self.inverse, "turbine", None)
-            if inv_turbine:
-                # another turbine's C_T surface gives a wind off by a factor, silently
-                m.check_compatible(turbine=str(inv_turbine), source="the inverse aerodynamics")
+            self._check_inverse_rotor(m)
             self._inv = self.inverse.pack()
             rho = self.air_density if self.air_density is not None else self.inverse.air_density
             self.rho_ = float(rho)
