@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from towerwind.exceptions import ConfigurationError, InputDataError
+from towerwind.exceptions import ConfigurationError, InputDataError, PlausibilityWarning
 
 __all__ = [
     "ESTIMATION_CHANNELS",
@@ -354,7 +354,6 @@ def calibrate_aero(record: xr.Dataset, turbine: Any, *, t_min: float = 60.0,
     """
     from towerwind.estimate import AeroSurface
     from towerwind.estimate.pipeline import calibrate
-    from towerwind.exceptions import PlausibilityWarning
 
     t = _turbine(turbine)
     kw: dict[str, Any] = {}
@@ -728,8 +727,14 @@ def run_estimators(record: xr.Dataset, turbine: Any, model: Any, *,
     if tm.turbine is None:
         tm.turbine = t.name
     ds = record_at_dt(record, tm.dt)
+    from towerwind.estimate.correction import CalibrationRangeWarning
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        # except what says the record or the calibration does not fit (a campaign records
+        # these per case; the demo shows them)
+        warnings.simplefilter("default", PlausibilityWarning)
+        warnings.simplefilter("default", CalibrationRangeWarning)
         out = estimate_record(ds, turbine=t, model=tm, methods=tuple(methods),
                               calibration=dict(calibration) if calibration else {},
                               noise=dict(noise) if noise else None, seed=int(seed), **kwargs)

@@ -182,3 +182,20 @@ def test_the_callers_error_filter_still_fails_a_case(tmp_path):
         res = run_campaign(CAMPAIGN, tmp_path / "e", workers=0, progress=False,
                            case_runner=numbered_warning_case)
     assert res.failed == 2 and not res.complete
+
+
+def test_missing_files_and_duration_are_refused_at_load():
+    with pytest.raises(ConfigurationError, match="missing required key 'duration'"):
+        load_campaign({"turbine": "windpact-1.5mw", "wind_speeds": [14.0]})
+    for key in ("identification_file", "model"):
+        with pytest.raises(ConfigurationError, match=f"{key} 'nosuch' is not a file"):
+            load_campaign({**CAMPAIGN, key: "nosuch"})
+
+
+def test_an_unreachable_scheduler_marks_the_run_failed(tmp_path):
+    out = tmp_path / "sched"
+    with pytest.raises(ConfigurationError, match="cannot connect to the Dask scheduler"):
+        run_campaign(CAMPAIGN, out, scheduler="tcp://127.0.0.1:9", progress=False,
+                     case_runner=fake_case)
+    status = _status(out)
+    assert status["state"] == "failed" and "scheduler" in status["errors"]

@@ -203,6 +203,14 @@ def _quiet_turbine(turbine: Any):
         return pipeline._turbine(turbine)
 
 
+def _scored_seconds(t: np.ndarray, dt: float, configured: float | None) -> float:
+    """Seconds scored of a record: the configured window when it fits, else the span."""
+    span = float(t[-1] - t[0] + dt) if t.size else 0.0
+    if configured is not None and span >= float(configured) - 1.5 * dt:
+        return float(configured)
+    return round(span, 6)
+
+
 def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, *,
              nc_dir: str | None = None, key: str | None = None) -> list[dict[str, Any]]:
     """Run one case and return one row per method (plus the hub-anemometer baseline).
@@ -259,12 +267,16 @@ def run_case(spec: dict[str, Any], cfg: dict[str, Any], model_path: str | None, 
                                   calibration=calibration, noise=_noise(cfg), seed=seed)
     t = est["time"].values
     sel = t >= t_min
+    if spec.get("openfast_file") and cfg.get("duration") is not None:
+        sel &= t <= t_min + float(cfg["duration"])  # the configured window of the record
     dt = float(np.median(np.diff(t)))
     truth_w = est[WIND_TRUTH].values[sel]
     truth_f = est["RtAeroFxh"].values[sel] if "RtAeroFxh" in est else None
     base = {k: v for k, v in spec.items() if v is not None}
     base.update({"turbine": turbine.name, "measurement": cfg["measurement"],
-                 "duration_s": float(cfg["duration"]),
+                 # what was scored: a record shorter than the configured window says so
+                 "duration_s": (float(cfg["duration"]) if not spec.get("openfast_file")
+                                else _scored_seconds(t[sel], dt, cfg.get("duration"))),
                  "mean_wind_mps": float(np.mean(truth_w))})
     rows = []
     for m in methods:

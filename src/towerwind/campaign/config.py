@@ -143,7 +143,9 @@ class CampaignConfig(_Strict):
     """
 
     turbine: str
-    duration: float = Field(gt=0)
+    # seconds per simulated case; with openfast_files the scored window after the 60-s
+    # start-up (default: the whole record)
+    duration: float | None = Field(None, gt=0)
     wind_speeds: list[float] = Field(default_factory=list)
     turbulence_intensities: list[float] = Field(default_factory=lambda: [0.16])
     seeds: list[int] = Field(default_factory=lambda: [1])
@@ -169,6 +171,17 @@ class CampaignConfig(_Strict):
         if isinstance(data, dict) and "methods" not in data:
             data = {**data, "methods": default_methods(data.get("measurement", "TTDspFA"))}
         return data
+
+    @model_validator(mode="after")
+    def _duration_and_files(self) -> CampaignConfig:
+        if self.duration is None and not self.openfast_files:
+            raise ValueError("missing required key 'duration' (seconds per simulated case)")
+        # a record that is not there is named now, not as a traceback of the first case
+        for key in ("identification_file", "model"):
+            p = getattr(self, key)
+            if p is not None and not Path(p).is_file():
+                raise ValueError(f"{key} {str(p)!r} is not a file")
+        return self
 
     @model_validator(mode="after")
     def _methods_observable(self) -> CampaignConfig:

@@ -270,7 +270,14 @@ def run_campaign(
                     record_err(key, spec, traceback.format_exc())
                     bar.advance(ok=False)
         else:
-            _run_dask(todo, args, case_runner, scheduler, workers or 2, record_ok, record_err, bar)
+            try:
+                _run_dask(todo, args, case_runner, scheduler, workers or 2, record_ok,
+                          record_err, bar)
+            except ConfigurationError as exc:  # no scheduler: no case ran
+                _write_status(out, cfg_json, state="failed", total=len(specs),
+                              done=skipped, failed=len(todo),
+                              errors={"scheduler": str(exc)})
+                raise
 
     rows: list[dict[str, Any]] = []
     done = 0
@@ -382,7 +389,7 @@ def _run_dask(todo, args, runner, scheduler, n_workers, record_ok, record_err, b
         client = Client(cluster)
     else:
         try:
-            client = Client(scheduler, timeout=30)
+            client = Client(scheduler, timeout=10)  # a reachable one answers in < 1 s
         except OSError as exc:
             raise ConfigurationError(f"cannot connect to the Dask scheduler {scheduler!r}: "
                                      f"{exc}") from exc
