@@ -170,6 +170,9 @@ def test_identify_stores_the_calibration_and_estimate_uses_it(files: Path):
 
     saved = read_record(files / "est_cal.nc")
     assert saved.attrs["dynamic_correction_fused"] == 1
+    # the identified first FA mode travels with the estimates (evaluate marks it); the
+    # WindPACT simulator tower's is 0.40 Hz (OpenFAST parked 0.4007 Hz)
+    assert 0.36 < saved.attrs["tower_fa_frequency_hz"] < 0.44
     assert saved.attrs["calibration_source"] == out["calibration_source"]
     assert "RtVAvgxh_fused-ekf-uncalibrated_est" in saved
     # without --json: the same figures as a table

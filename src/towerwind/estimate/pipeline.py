@@ -772,6 +772,23 @@ def bridge_input_dropouts(ds: xr.Dataset, *, hold: tuple[str, ...] = HELD_INPUTS
     return out
 
 
+def _tower_fa_frequency(tm: TowerModel) -> float | None:
+    """The identified first fore-aft frequency (Hz): the lightly damped oscillatory mode
+    that carries most of the thrust's response, or None."""
+    from towerwind.estimate.tower import tower_modes
+    from towerwind.sysid.modal import STRUCTURAL_DAMPING_MAX
+
+    try:
+        modes = [m for m in tower_modes(tm) if m["oscillatory"]
+                 and m["damping_ratio"] < STRUCTURAL_DAMPING_MAX
+                 and m["frequency_hz"] < 0.98 * 0.5 / tm.dt]
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    if not modes:
+        return None
+    return float(max(modes, key=lambda m: m["peak_gain"])["frequency_hz"])
+
+
 def check_scoring_window(ds: xr.Dataset, t_min: float, *, wind_truth: str = "RtVAvgxh",
                          min_seconds: float = 10.0) -> None:
     """Refuse a scored window t >= ``t_min`` too short to score (only with truth channels).
@@ -1051,6 +1068,10 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     for k in ("clock_offset_s", "time_origin"):  # the estimates can go back on the clock
         if k in ds.attrs:
             out.attrs[k] = ds.attrs[k]
+    if tm is not None and "tower_fa_frequency_hz" not in out.attrs:
+        f_fa = _tower_fa_frequency(tm)
+        if f_fa is not None:  # `towerwind evaluate` marks it in the spectra
+            out.attrs["tower_fa_frequency_hz"] = f_fa
     out.attrs["torque_scale"] = kQ
     out.attrs["dynamic_correction"] = int("dynamic_correction" in cal)
     out.attrs["source"] = str(ds.attrs.get("source", ""))
