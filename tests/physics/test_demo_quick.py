@@ -139,6 +139,8 @@ def test_thesis_comparison_uses_this_runs_numbers(quick_demo):
     assert rows["1st FA frequency, identified (Hz)"]["towerwind"] == \
         s["identification"]["tower_fa"]["frequency_hz"]
     for r in s["thesis_comparison"]:
+        if r["summary_key"] is None:  # a test the run has no record for
+            continue
         path = r["summary_key"].split(".")
         node = s
         for p in path:

@@ -143,6 +143,14 @@ def thesis_comparison(results: dict[str, Any]) -> list[dict[str, Any]]:
         est = _get(test, "evaluation", "estimates") or {}
         mc = _get(test, "evaluation", "mean_comparison") or {}
         wind_key = _THESIS_WIND if _THESIS_WIND in mc else next(iter(mc), None)
+        if name is None:
+            # nothing to compare: one row says so, not four rows of "None" keys
+            rows.append({"quantity": f"{label}: thrust error and mean winds",
+                         "thesis": tref["thrust_mean_abs_error_percent"], "towerwind": None,
+                         "towerwind_source": "no record of this kind in this run",
+                         "summary_key": None})
+            continue
+        wsrc = f", {wind_key}" if wind_key else ""
         rows += [
             {"quantity": f"{label}: thrust error, mean |F̂-F|/mean |F| (%)",
              "thesis": tref["thrust_mean_abs_error_percent"],
@@ -153,7 +161,7 @@ def thesis_comparison(results: dict[str, Any]) -> list[dict[str, Any]]:
             {"quantity": f"{label}: mean effective wind (m/s)",
              "thesis": tref["effective_mean_mps"],
              "towerwind": _get(mc, wind_key or "", "effective_mean_mps"),
-             "towerwind_source": f"{src}, {wind_key}",
+             "towerwind_source": f"{src}{wsrc}",
              "summary_key": f"tests.{name}.mean_comparison.{wind_key}.effective_mean_mps"},
             {"quantity": f"{label}: mean wind over the rotor plane (m/s)",
              "thesis": tref["rotor_plane_mean_mps"],
