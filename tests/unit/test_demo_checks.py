@@ -83,3 +83,22 @@ def test_skipped_records_are_listed_with_the_reason():
     assert [Path(r["record"]).name for r in rec["skipped"]] == ["NREL5MW_U14_TIB_s1401.outb"]
     assert "nrel-5mw" in rec["skipped"][0]["reason"]
     assert "windpact-1.5mw" in rec["skipped"][0]["reason"]
+
+
+def test_a_failed_rerun_leaves_no_summary_of_the_earlier_run(tmp_path):
+    # the earlier run's summary.json said "complete": true next to the failed run's status
+    import json
+
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+
+    out = tmp_path / "demo"
+    out.mkdir()
+    (out / "summary.json").write_text(json.dumps({"complete": True}))
+    (out / "report.html").write_text("<html></html>")
+    empty = tmp_path / "no_records"
+    empty.mkdir()
+    r = CliRunner().invoke(app, ["demo", "--openfast", str(empty), "--out", str(out)])
+    assert r.exit_code != 0
+    assert not (out / "summary.json").exists() and not (out / "report.html").exists()

@@ -456,8 +456,10 @@ def run_demo(out_dir: str | Path, *, quick: bool = False, openfast: str | Path |
         state["elapsed_s"] = time.perf_counter() - t_start
         atomic_write_text(out / "status.json", json.dumps(state, indent=1))
 
-    # A report left by an earlier run would look finished while this one is not.
+    # A report or summary left by an earlier run would look finished while this one is
+    # not (its summary.json says "complete": true); both are written again at the end
     (out / "report.html").unlink(missing_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
     n_stages = 9 + 2 * len(settings.tests) if openfast is None else 8
     prog = _Progress(progress, n_stages)
     runner = _Stages(out, prog, write_status)
