@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from towerwind.campaign import load_campaign, run_campaign
+from towerwind.campaign.report import campaign_report
 
 pytestmark = [pytest.mark.openfast, pytest.mark.slow]
 
@@ -37,6 +38,11 @@ def test_an_openfast_campaign_scores_the_records_and_reports_their_warnings(open
     status = json.loads((tmp_path / "all" / "status.json").read_text())
     pitch = [w for w in status["warnings"] if "blade pitch" in w["message"]]
     assert len(pitch) == 1 and pitch[0]["cases"] == ["NREL5MW_U14_PRBS_s1403"]
+    # the report plots each record at its own mean wind (there is no nominal wind speed)
+    report = campaign_report(tmp_path / "all")
+    assert (report.parent / "wind_rmse_mps.png").is_file()
+    summary = json.loads((report.parent / "summary.json").read_text())
+    assert summary["status"]["complete"]
 
 
 def test_the_configured_duration_is_the_scored_window(openfast_dir, tmp_path):

@@ -93,7 +93,8 @@ def aggregate(table: pd.DataFrame) -> pd.DataFrame:
     """Mean, std, min, max over seeds per method × wind speed × TI for each metric."""
     if table.empty:
         return table
-    keys = [k for k in ("method", "wind_speed", "turbulence_intensity") if k in table]
+    keys = [k for k in ("method", "wind_speed", "turbulence_intensity", "openfast_file")
+            if k in table]
     cols = [m for m in METRICS if m in table]
     g = table.groupby(keys)[cols].agg(["mean", "std", "min", "max", "count"])
     g.columns = [f"{a}_{b}" for a, b in g.columns]
@@ -186,19 +187,29 @@ def campaign_report(directory: str | Path, out: str | Path | None = None) -> Pat
     if status.get("errors"):
         sec.add_table([{"case": k, "error": v} for k, v in status["errors"].items()],
                       caption="Failed cases")
-    if not table.empty and "wind_speed" in table:
+    records = not table.empty and "wind_speed" not in table and "mean_wind_mps" in table
+    if not table.empty and ("wind_speed" in table or records):
+        # a campaign over OpenFAST records has no nominal wind speed: each record sits at
+        # its own mean rotor-averaged wind
+        plot_table = (table.assign(wind_speed=table["mean_wind_mps"].round(2)) if records
+                      else table)
         sec = rep.add_section("Error vs mean wind speed")
         for metric in METRICS:
             if metric in table and table[metric].notna().any():
-                fig = plot_metric_vs_wind_speed(table, metric)
-                save_figure(plot_metric_vs_wind_speed(table, metric), out / f"{metric}.png")
-                sec.add_figure(fig, caption=f"{METRICS[metric]}: mean over seeds (line), "
-                               "min-max (band), seeds (dots)")
-        rep.add_section("Thesis comparison").add_table(
-            thesis, caption="Thesis Table 5.2 thrust error vs this campaign's matching cases")
+                fig = plot_metric_vs_wind_speed(plot_table, metric)
+                if records:
+                    fig.axes[0].set_xlabel("record's mean rotor-averaged wind RtVAvgxh (m/s)")
+                save_figure(fig, out / f"{metric}.png")
+                sec.add_figure(fig, caption=(
+                    f"{METRICS[metric]}: one point per record" if records else
+                    f"{METRICS[metric]}: mean over seeds (line), min-max (band), seeds (dots)"))
+        if not records:
+            rep.add_section("Thesis comparison").add_table(
+                thesis, caption="Thesis Table 5.2 thrust error vs this campaign's matching "
+                "cases")
     if not agg.empty:
-        rep.add_section("Aggregated metrics").add_table(agg, caption="Over seeds",
-                                                        float_format="{:.3g}")
+        rep.add_section("Aggregated metrics").add_table(
+            agg, caption="Per record" if records else "Over seeds", float_format="{:.3g}")
     if not table.empty:
         rep.add_section("All cases").add_table(table, float_format="{:.4g}")
     rep.write_json(out / "summary.json")
