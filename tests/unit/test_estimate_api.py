@@ -246,7 +246,12 @@ def test_from_model_applies_the_stored_calibration(tmp_path):
                                                                 "process_noise_scale": 0.01}}}})
     p = m.to_json(tmp_path / "tower.json")
     inv = TableInverse(AeroSurface.from_turbine("nrel-5mw"))
-    est = ThrustEstimator.from_model(p, method="rls", inverse=inv)
+    # through model_calibration's checks: this hand-made calibration names no polars, so
+    # it reads as one made with the static tables before round 10, and says so
+    from towerwind.exceptions import PlausibilityWarning
+
+    with pytest.warns(PlausibilityWarning, match="made with the BEM on 'static tables'"):
+        est = ThrustEstimator.from_model(p, method="rls", inverse=inv)
     assert est.forgetting_factor_ == 0.95 and est.inverse.thrust_scale == pytest.approx(0.97)
     own = ThrustEstimator.from_model(p, method="rls", inverse=inv, forgetting_factor=0.99)
     assert own.forgetting_factor_ == 0.99  # what the caller gives wins

@@ -194,6 +194,18 @@ class ThrustEstimator:
                 kwargs.setdefault(k, v)
             inv = kwargs.get("inverse")
             k_t = stored.get("thrust_scale")
+            if tm.turbine:
+                # through the checks FusedEstimator.from_model makes (owner, polars, BEM
+                # signature), which warn when the scales were made for another description
+                from towerwind.estimate.pipeline import model_calibration
+                from towerwind.exceptions import TurbineError
+
+                try:
+                    cal, _ = model_calibration(tm, tm.turbine, from_source=False)
+                except (TurbineError, OSError):
+                    cal = None  # the model names a turbine this machine cannot load
+                if cal is not None:
+                    k_t = cal.get("thrust_scale", k_t)
             if inv is not None and k_t and float(getattr(inv, "thrust_scale", 1.0)) == 1.0:
                 kwargs["inverse"] = inv.with_thrust_scale(float(k_t))
         return cls(tm, method=method, **kwargs).fit()
