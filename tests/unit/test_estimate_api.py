@@ -290,3 +290,17 @@ def test_a_single_method_may_be_named_as_a_string():
     # "fused" is one method (not the letters): the parked record then says so
     with pytest.raises(NotOperatingError):
         estimate_record(ds, turbine="nrel-5mw", methods="fused")
+
+
+def test_the_rotor_ekf_step_holds_a_nan_pitch_or_torque():
+    from towerwind.estimate import RotorEKF
+
+    ekf = RotorEKF("nrel-5mw").fit(dt=0.01)
+    winds = [ekf.step(12.1, 8.0, 43093.0) for _ in range(50)]
+    winds.append(ekf.step(12.1, float("nan"), 43093.0))
+    winds.append(ekf.step(12.1, 8.0, float("nan")))
+    winds += [ekf.step(12.1, 8.0, 43093.0) for _ in range(50)]
+    assert np.isfinite(winds).all()  # one NaN used to make every later wind NaN
+    fresh = RotorEKF("nrel-5mw").fit(dt=0.01)
+    with pytest.raises(Exception, match="NaN before any finite value"):
+        fresh.step(12.1, float("nan"), 43093.0)

@@ -191,8 +191,17 @@ class RotorEKF:
         if not rotor_speed_rpm > 0:
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the rotor EKF needs "
                                     "an operating rotor (> 0 rpm)")
+        # a NaN pitch or torque is held at the channel's last finite value, as run does:
+        # one NaN would leave the filter's state NaN for good
+        last = getattr(self, "_last_inputs", (None, None))
+        p = pitch_deg if pitch_deg == pitch_deg else last[0]
+        q = generator_torque if generator_torque == generator_torque else last[1]
+        if p is None or q is None:
+            raise InputDataError(f"pitch_deg={pitch_deg!r}, generator_torque="
+                                 f"{generator_torque!r}: NaN before any finite value")
+        self._last_inputs = (p, q)
         return kn.rotor_ekf_step(self._const, self._work, rotor_speed_rpm * math.pi / 30,
-                                 math.radians(pitch_deg), float(generator_torque))
+                                 math.radians(p), float(q))
 
     def run(self, ds: xr.Dataset, *, rotor_speed: np.ndarray | None = None,
             prefix: str = "_rotor") -> xr.Dataset:
@@ -214,9 +223,9 @@ class RotorEKF:
                                     "throughout: the turbine is not operating")
         pit = channel_si(ds, "BldPitch1")
         qg = generator_torque_lss(ds)
-        pit, qg = hold_operating_inputs(ds, pit, qg, om)
         if om.size != pit.size:
             raise InputDataError("rotor_speed length differs from the record")
+        pit, qg = hold_operating_inputs(ds, pit, qg, om)
         U = np.empty(om.size)
         omh = np.empty(om.size)
         self.reset(rotor_speed=float(om[0]) if om[0] > 0 else None)
