@@ -101,3 +101,26 @@ def test_missing_channel_cli_message(openfast_dir, tmp_path):
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert "TTDspFA" in proc.stderr and path.name in proc.stderr, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr
+
+
+def test_records_of_another_turbine_are_refused_before_any_work(openfast_dir, tmp_path):
+    # WindPACT records with --turbine nrel-5mw used to be refused only after the aero,
+    # the neural inverse and the identification (19 s)
+    import json
+
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+
+    folder = tmp_path / "wp"
+    folder.mkdir()
+    for c in ("WP1.5MW_U14_TIB_s2401", "WP1.5MW_U18_PRBS_s2803"):
+        (folder / c).symlink_to(openfast_dir / c)
+    out = tmp_path / "demo"
+    r = CliRunner().invoke(app, ["demo", "--openfast", str(folder), "--turbine", "nrel-5mw",
+                                 "--out", str(out)])
+    assert r.exit_code != 0
+    assert "RotSpeed averages 20.4 rpm" in (r.output + str(r.exception))
+    status = json.loads((out / "status.json").read_text())
+    assert "identify" not in status["stages"]
+

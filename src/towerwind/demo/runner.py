@@ -391,8 +391,10 @@ def _openfast_turbine(cases: list[OpenFastCase], turbine: str | None, family: st
 
 
 def _check_openfast_records(cases: list[OpenFastCase], id_case: OpenFastCase,
-                            t_max: float | None) -> None:
-    """Read every record once: missing channels name the channel and the file."""
+                            t_max: float | None, turbine: Any = None) -> None:
+    """Read every record once: missing channels name the channel and the file, and a
+    record that cannot be the turbine's is refused now, not after the identification."""
+    from towerwind.estimate.pipeline import check_record_plausibility
     from towerwind.io import require_channels
 
     for c in cases:
@@ -401,6 +403,8 @@ def _check_openfast_records(cases: list[OpenFastCase], id_case: OpenFastCase,
         if c is id_case:
             need |= set(st.pl.IDENTIFICATION_CHANNELS) | {"RtAeroMxh"}
         require_channels(ds, sorted(need), source=str(c.record))
+        if turbine is not None:
+            check_record_plausibility(ds, turbine)
         if "Wind1VelX" in ds:
             c.mean_wind = float(np.mean(ds["Wind1VelX"].values[ds["time"].values >= 60.0]))
         elif "RtVAvgxh" in ds:
@@ -610,7 +614,7 @@ def _openfast_chain(runner: _Stages, s: DemoSettings, folder: Path, turbine: str
             stacklevel=2)
     t_max = s.openfast_t_max
     try:
-        _check_openfast_records(cases, id_case, t_max)
+        _check_openfast_records(cases, id_case, t_max, t)
     except BaseException as exc:
         prog.fail(exc)
         raise
