@@ -123,4 +123,3 @@ def test_records_of_another_turbine_are_refused_before_any_work(openfast_dir, tm
     assert "RotSpeed averages 20.4 rpm" in (r.output + str(r.exception))
     status = json.loads((out / "status.json").read_text())
     assert "identify" not in status["stages"]
-
