@@ -42,6 +42,19 @@ def _inputs(ds):
             channel_si(ds, "GenTq"), channel_si(ds, "RtVAvgxh"))
 
 
+def _step_through(path, y, om, pitch, tq):
+    """The online estimator stepped over a whole record as a controller loop would (NaN
+    where it says "not operating")."""
+    est = FusedEstimator.from_model(path, "nrel-5mw")
+    out = np.full(om.size, np.nan)
+    for k in range(om.size):
+        try:
+            out[k] = est.step(y[k], om[k], pitch[k], tq[k])
+        except NotOperatingError:
+            pass
+    return out
+
+
 def test_a_started_estimator_is_right_within_its_first_second(model_and_record):
     # started mid-record, as a controller restarting its estimator would; the dynamic
     # correction used to amplify the filter's convergence to 4-5 m/s errors here
@@ -170,13 +183,7 @@ def test_run_holds_a_nan_pitch_or_torque_as_step_does(model_and_record):
         w_run = est.run(gappy, measurements=y)["RtVAvgxh_fused_est"].values
     turning = om > 0
     assert np.isfinite(w_run[turning]).all()
-    est = FusedEstimator.from_model(path, "nrel-5mw")
-    w_step = np.full(om.size, np.nan)
-    for k in range(om.size):
-        try:
-            w_step[k] = est.step(y[k], om[k], pitch[k], tq[k])
-        except NotOperatingError:
-            pass
+    w_step = _step_through(path, y, om, pitch, tq)
     np.testing.assert_allclose(w_run[turning], w_step[turning], rtol=0, atol=1e-9)
     assert np.sqrt(np.mean((w_run[turning][200:] - truth[turning][200:]) ** 2)) < 0.6
     # the rotor EKF baseline had the same fault (every later sample NaN)
@@ -199,13 +206,7 @@ def test_run_restarts_like_step_after_a_stop(model_and_record):
     rec["RotSpeed"] = ("time", om, ds["RotSpeed"].attrs)
     est = FusedEstimator.from_model(path, "nrel-5mw")
     batch = est.run(rec, measurements=y[:, None])["RtVAvgxh_fused_est"].values
-    est = FusedEstimator.from_model(path, "nrel-5mw")
-    online = np.full(t.size, np.nan)
-    for k in range(t.size):
-        try:
-            online[k] = est.step(y[k], om[k], pitch[k], tq[k])
-        except NotOperatingError:
-            pass
+    online = _step_through(path, y, om, pitch, tq)
     ok = np.isfinite(online)
     np.testing.assert_allclose(batch[ok], online[ok], atol=1e-9)
     after = (t >= 301.0) & (t < 304.0)
@@ -225,3 +226,18 @@ def test_a_parked_step_is_not_operating_whatever_its_pitch_and_torque(model_and_
         est.step(y[1001], 0.0, 90.0, 0.0)
     est.step(y[1002], om[1002], float("nan"), tq[1002])
     assert est.inputs_held and est._last_inputs[0] == pitch[1000]
+
+
+def test_estimate_record_says_when_the_models_calibration_is_not_applied(model_and_record):
+    from towerwind.estimate.pipeline import estimate_record
+
+    path, ds = model_and_record
+    part = ds.isel(time=slice(0, 6000))
+    with pytest.warns(UserWarning, match="carries a calibration that estimate_record does "
+                                         "not apply"):
+        estimate_record(part, turbine="nrel-5mw", model=path, methods=("fused-ekf",))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        estimate_record(part, turbine="nrel-5mw", model=path, methods=("fused-ekf",),
+                        calibration={})
+    assert not [w for w in caught if "does not apply" in str(w.message)]

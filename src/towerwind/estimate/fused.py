@@ -47,7 +47,12 @@ from towerwind.estimate.correction import (
     DynamicCorrection,
 )
 from towerwind.estimate.inverse_aero import AeroSurface
-from towerwind.estimate.rotor import aero_block, generator_torque_lss, hold_operating_inputs
+from towerwind.estimate.rotor import (
+    aero_block,
+    fill_from_last,
+    generator_torque_lss,
+    hold_operating_inputs,
+)
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
 from towerwind.exceptions import (
     ConfigurationError,
@@ -136,18 +141,11 @@ def _hold_dropouts(Y: np.ndarray) -> np.ndarray:
     first finite value before the first one; zero for a column without any)."""
     Y = np.array(Y, float).reshape(len(Y), -1)
     for j in range(Y.shape[1]):
-        y = Y[:, j]
-        bad = ~np.isfinite(y)
-        if not bad.any():
-            continue
+        bad = ~np.isfinite(Y[:, j])
         if bad.all():
-            y[:] = 0.0
-            continue
-        idx = np.where(~bad, np.arange(y.size), 0)
-        np.maximum.accumulate(idx, out=idx)
-        y[:] = y[idx]
-        first = int(np.argmax(~bad))
-        y[:first] = y[first]
+            Y[:, j] = 0.0
+        elif bad.any():
+            Y[:, j] = fill_from_last(Y[:, j], ~bad, bad)
     return Y
 
 

@@ -967,14 +967,6 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
     bad = [m for m in methods if m not in METHODS]
     if bad:
         raise ConfigurationError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
-    if calibration is None and model is not None:
-        stored = getattr(TowerModel.load(model), "meta", {}).get("calibration")
-        if isinstance(stored, dict) and stored:
-            warnings.warn(
-                "the tower model carries a calibration that estimate_record does not apply "
-                "(calibration=None): pass calibration=model_calibration(model, turbine)[0] "
-                "to use it, or calibration={} to run uncalibrated without this warning",
-                UserWarning, stacklevel=2)
     if "RotSpeed" in ds:
         om = channel_si(ds, "RotSpeed")
         if not np.any(om[np.isfinite(om)] > 1e-3):
@@ -1006,6 +998,13 @@ def estimate_record(ds: xr.Dataset, *, turbine: Any, model: Any = None,
                                      "(--model; rotor-ekf runs without one)")
         tm = TowerModel.load(model)
         tm.check_compatible(turbine=t, source=f"turbine {t.name!r}")
+        stored = tm.meta.get("calibration") if isinstance(tm.meta, dict) else None
+        if calibration is None and isinstance(stored, dict) and stored:
+            warnings.warn(
+                "the tower model carries a calibration that estimate_record does not apply "
+                "(calibration=None): pass calibration=model_calibration(model, turbine)[0] "
+                "to use it, or calibration={} to run uncalibrated without this warning",
+                UserWarning, stacklevel=2)
         if measurement is not None and tuple(tm.output_names) != (measurement,):
             raise ConfigurationError(
                 f"measurement {measurement!r} but the tower model has output(s) "

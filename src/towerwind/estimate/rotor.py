@@ -61,6 +61,17 @@ def aero_block(surface: AeroSurface, turbine: Any, *, air_density: float | None 
                             thrust_scale, torque_scale], ct, cq, stall])
 
 
+def fill_from_last(v: np.ndarray, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """A copy of ``v`` whose ``targets`` hold the value of the last ``sources`` sample before
+    them (the first source for targets before it); ``sources`` must not be empty."""
+    idx = np.where(sources, np.arange(v.size), -1)
+    np.maximum.accumulate(idx, out=idx)
+    idx[idx < 0] = int(np.argmax(sources))
+    out = np.array(v, dtype=float)
+    out[targets] = out[idx[targets]]
+    return out
+
+
 def hold_operating_inputs(ds: xr.Dataset, pitch: np.ndarray, torque: np.ndarray,
                           rotor_speed: np.ndarray, like: str | None = None
                           ) -> tuple[np.ndarray, np.ndarray]:
@@ -93,12 +104,7 @@ def hold_operating_inputs(ds: xr.Dataset, pitch: np.ndarray, torque: np.ndarray,
             fill = bad & turning
             if fill.any():
                 notes.append(f"{name} {int(fill.sum())}")
-            idx = np.where(src_ok, np.arange(v.size), -1)
-            np.maximum.accumulate(idx, out=idx)
-            first = int(np.argmax(src_ok))
-            idx[idx < 0] = first
-            v = v.copy()
-            v[fill] = v[idx[fill]]
+            v = fill_from_last(v, src_ok, fill)
         out.append(v)
     if notes:
         as_ = f" (as {like} does)" if like else ""
