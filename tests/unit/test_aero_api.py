@@ -315,3 +315,43 @@ def test_cli_bad_range(tmp_path):
 
     res = CliRunner().invoke(app, ["aero", "surface", "--tsr", "3:12", "--out", str(tmp_path)])
     assert res.exit_code != 0
+
+
+def test_precurve_of_a_straight_coned_blade_is_its_precone():
+    # one geometry written twice: a straight blade coned by 6 deg, and an unconed blade
+    # whose stations sit at r cos(6 deg) with a precurve r sin(6 deg) (slope tan 6 deg),
+    # its elements cos(6 deg) shorter along the unconed axis. Same loads.
+    t = load_turbine("nrel-5mw")
+    rot = t.rotor
+    cone = np.radians(-6.0)
+    straight = t.replace(rotor=rot.replace(precone_deg=-6.0))
+    c, s = np.cos(cone), np.sin(cone)
+    curved = t.replace(rotor=rot.replace(
+        precone_deg=0.0, radius=rot.radius * c, hub_radius=rot.hub_radius * c,
+        tip_radius=rot.tip_radius * c, element_length=rot.element_length * c,
+        precurve=rot.radius * s))
+    a = rotor_loads(straight, [8.0, 11.0, 16.0], [9.0, 11.5, 12.1], [0.0, 0.5, 10.0])
+    b = rotor_loads(curved, [8.0, 11.0, 16.0], [9.0, 11.5, 12.1], [0.0, 0.5, 10.0])
+    np.testing.assert_allclose(b["thrust"].values, a["thrust"].values, rtol=1e-10)
+    np.testing.assert_allclose(b["torque"].values, a["torque"].values, rtol=1e-10)
+    # and the precurve matters: the same stations without it carry more thrust
+    flat = t.replace(rotor=curved.rotor.replace(precurve=None))
+    assert np.all(rotor_loads(flat, 11.0, 11.5, 0.5)["thrust"].values
+                  > 1.005 * a["thrust"].values[1])
+
+
+def test_precurve_is_checked_and_kept_in_turbine_files(tmp_path):
+    from towerwind.exceptions import TurbineError
+    from towerwind.turbine.files import write_turbine_yaml
+
+    t = load_turbine("windpact-1.5mw")
+    rot = t.rotor
+    with pytest.raises(TurbineError, match="precurve has 3 values, radius has 15"):
+        rot.replace(precurve=[0.0, 1.0, 2.0])
+    with pytest.raises(TurbineError, match="not an offset in metres"):
+        rot.replace(precurve=np.full(rot.radius.size, 1000.0))
+    bent = t.replace(rotor=rot.replace(precurve=-0.002 * (rot.radius - rot.hub_radius) ** 2))
+    path = write_turbine_yaml(bent, tmp_path / "bent.yaml")
+    back = load_turbine(path)
+    np.testing.assert_allclose(back.rotor.precurve, bent.rotor.precurve, rtol=1e-9)  # 10 digits
+    assert "precurve" not in load_turbine("windpact-1.5mw").rotor.to_dict()

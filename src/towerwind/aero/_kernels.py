@@ -74,7 +74,7 @@ order, so ``element_loads(*packed, vx, vt, pitch, i)`` works from Python (inside
 ``element_loads_packed``)::
 
     element_loads(r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab,
-                  n_alpha, n_blades, hub_radius, tip_radius, cos_precone, rho,
+                  n_alpha, n_blades, hub_radius, tip_radius, cos_cone, rho,
                   flags, vx, vt, pitch, i)
         -> (fn, ft, a, ap, phi, alpha, converged)
 
@@ -88,7 +88,8 @@ order, so ``element_loads(*packed, vx, vt, pitch, i)`` works from Python (inside
     n_alpha    int64[n_af]  number of valid columns per row
     n_blades   int64
     hub_radius, tip_radius float64  projected on the rotor plane (m)
-    cos_precone float64
+    cos_cone   float64[n]   cos of each element's cone: precone plus the local slope of
+                            the blade's precurve (1 for a straight, unconed blade)
     rho        float64      air density (kg/m^3)
     flags      int64[6]     1/0: tip loss, hub loss, tangential induction,
                             drag in axial induction, drag in tangential induction,
@@ -377,7 +378,7 @@ def _brent(lo, hi, flo, fhi, vxm, vym, sx, sy, sigma_p, tip_c, hub_c, theta, row
 
 
 @njit(**_JIT_INLINE)
-def _in_plane_loads(theta, sy, vym, chord, rho, cos_precone, row, alpha_tab, cl_tab, cd_tab,
+def _in_plane_loads(theta, sy, vym, chord, rho, cos_cone, row, alpha_tab, cl_tab, cd_tab,
                     n_alpha):
     """Loads of a section that sees the in-plane flow only (V_x (1 - a) = 0).
 
@@ -390,15 +391,15 @@ def _in_plane_loads(theta, sy, vym, chord, rho, cos_precone, row, alpha_tab, cl_
     q = 0.5 * rho * vym * vym * chord
     ct = cl * math.sin(phi) - cd * math.cos(phi)
     alpha = (alpha + _PI) % _TWO_PI - _PI
-    return q * cl * math.cos(phi) * cos_precone, q * ct, phi, alpha, cl
+    return q * cl * math.cos(phi) * cos_cone, q * ct, phi, alpha, cl
 
 
 @njit(**_JIT)
 def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_blades,
-                   hub_radius, tip_radius, cos_precone, rho, flags, vx, vt, pitch):
+                   hub_radius, tip_radius, cos_cone, rho, flags, vx, vt, pitch):
     """One element: (fn, ft, a, ap, phi, alpha, converged)."""
     theta = twist + pitch
-    vxn = vx * cos_precone
+    vxn = vx * cos_cone
     vxm = abs(vxn)
     vym = abs(vt)
     if vxm == 0.0 and vym == 0.0:
@@ -419,7 +420,7 @@ def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_b
         # (it gave |ft| up to 4e7 N/m at the WindPACT tip). AeroDyn fixes the
         # inductions there, a = 1 and a' = 0 (BEMT "FixedInductions"): the section
         # sees the in-plane flow only, phi = 0, W = |vt|.
-        fn, ft, phi, alpha, _ = _in_plane_loads(theta, sy, vym, chord, rho, cos_precone,
+        fn, ft, phi, alpha, _ = _in_plane_loads(theta, sy, vym, chord, rho, cos_cone,
                                                 row, alpha_tab, cl_tab, cd_tab, n_alpha)
         return fn, ft, 1.0, 0.0, phi, alpha, True
 
@@ -481,7 +482,7 @@ def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_b
         # No axial flow and no root: the induction-free in-plane state is the
         # solution when the section then carries no axial force (c_l = 0, e.g.
         # a cylinder); otherwise it is flagged.
-        fn, ft, phi, alpha, cl = _in_plane_loads(theta, sy, vym, chord, rho, cos_precone,
+        fn, ft, phi, alpha, cl = _in_plane_loads(theta, sy, vym, chord, rho, cos_cone,
                                                  row, alpha_tab, cl_tab, cd_tab, n_alpha)
         return fn, ft, 0.0, 0.0, phi, alpha, abs(cl) <= 1e-12
     else:
@@ -530,7 +531,7 @@ def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_b
             w = math.sqrt(vxm * vxm + vym * vym)
             converged = False
     q = 0.5 * rho * w * w * chord
-    fn = q * cn * cos_precone
+    fn = q * cn * cos_cone
     ft = q * ct
     alpha = (alpha + _PI) % _TWO_PI - _PI
     if phi > _PI:
@@ -540,14 +541,14 @@ def _solve_element(r, chord, twist, row, alpha_tab, cl_tab, cd_tab, n_alpha, n_b
 
 @njit(**_JIT)
 def element_loads(r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab, n_alpha,
-                  n_blades, hub_radius, tip_radius, cos_precone, rho, flags, vx, vt, pitch,
+                  n_blades, hub_radius, tip_radius, cos_cone, rho, flags, vx, vt, pitch,
                   i):
     """Loads of element ``i`` of one blade: (fn, ft, a, ap, phi, alpha, converged).
 
     See the module docstring for units and sign conventions.
     """
     return _solve_element(r[i], chord[i], twist[i], airfoil_id[i], alpha_tab, cl_tab,
-                          cd_tab, n_alpha, n_blades, hub_radius, tip_radius, cos_precone,
+                          cd_tab, n_alpha, n_blades, hub_radius, tip_radius, cos_cone[i],
                           rho, flags, vx, vt, pitch)
 
 
@@ -557,12 +558,12 @@ def element_loads_packed(packed, vx, vt, pitch, i):
     return _solve_element(packed.r[i], packed.chord[i], packed.twist[i],
                           packed.airfoil_id[i], packed.alpha_tab, packed.cl_tab,
                           packed.cd_tab, packed.n_alpha, packed.n_blades,
-                          packed.hub_radius, packed.tip_radius, packed.cos_precone,
+                          packed.hub_radius, packed.tip_radius, packed.cos_cone[i],
                           packed.rho, packed.flags, vx, vt, pitch)
 
 
 def _rotor_body(k, r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab, n_alpha,
-                n_blades, hub_radius, tip_radius, cos_precone, rho, flags, vx, omega,
+                n_blades, hub_radius, tip_radius, cos_cone, rho, flags, vx, omega,
                 pitch, thrust, torque, all_converged, el_fn, el_ft, el_a, el_ap, el_phi,
                 el_alpha, el_conv, store):
     thr = 0.0
@@ -571,7 +572,7 @@ def _rotor_body(k, r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab, n
     for j in range(r.size):
         fn, ft, a, ap, phi, alpha, conv = _solve_element(
             r[j], chord[j], twist[j], airfoil_id[j], alpha_tab, cl_tab, cd_tab, n_alpha,
-            n_blades, hub_radius, tip_radius, cos_precone, rho[k], flags, vx[k],
+            n_blades, hub_radius, tip_radius, cos_cone[j], rho[k], flags, vx[k],
             omega[k] * r[j], pitch[k])
         thr += fn * dr[j]
         trq += ft * r[j] * dr[j]
@@ -594,7 +595,7 @@ _rotor_body_jit = njit(**_JIT)(_rotor_body)
 
 @njit(**_JIT)
 def rotor_loads_kernel(r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab, n_alpha,
-                       n_blades, hub_radius, tip_radius, cos_precone, flags, vx, omega,
+                       n_blades, hub_radius, tip_radius, cos_cone, flags, vx, omega,
                        pitch, rho, thrust, torque, all_converged, el_fn, el_ft, el_a, el_ap,
                        el_phi, el_alpha, el_conv, store):
     """Rotor thrust (N) and torque (N m) for points ``k``, serial loop.
@@ -606,20 +607,20 @@ def rotor_loads_kernel(r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_ta
     """
     for k in range(vx.size):
         _rotor_body_jit(k, r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab,
-                        n_alpha, n_blades, hub_radius, tip_radius, cos_precone, rho, flags,
+                        n_alpha, n_blades, hub_radius, tip_radius, cos_cone, rho, flags,
                         vx, omega, pitch, thrust, torque, all_converged, el_fn, el_ft, el_a,
                         el_ap, el_phi, el_alpha, el_conv, store)
 
 
 @njit(parallel=True, **_JIT)
 def rotor_loads_kernel_parallel(r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab,
-                                n_alpha, n_blades, hub_radius, tip_radius, cos_precone,
+                                n_alpha, n_blades, hub_radius, tip_radius, cos_cone,
                                 flags, vx, omega, pitch, rho, thrust, torque, all_converged,
                                 el_fn, el_ft, el_a, el_ap, el_phi, el_alpha, el_conv, store):
     """:func:`rotor_loads_kernel` with the points split over threads (prange)."""
     for k in prange(vx.size):
         _rotor_body_jit(k, r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab,
-                        n_alpha, n_blades, hub_radius, tip_radius, cos_precone, rho, flags,
+                        n_alpha, n_blades, hub_radius, tip_radius, cos_cone, rho, flags,
                         vx, omega, pitch, thrust, torque, all_converged, el_fn, el_ft, el_a,
                         el_ap, el_phi, el_alpha, el_conv, store)
 
@@ -633,7 +634,7 @@ def empty_element_outputs(n_points: int, n_elements: int, store: bool):
 
 @njit(**_JIT)
 def element_loads_many(r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_tab, n_alpha,
-                       n_blades, hub_radius, tip_radius, cos_precone, rho, flags, vx, vt,
+                       n_blades, hub_radius, tip_radius, cos_cone, rho, flags, vx, vt,
                        pitch, index, fn, ft, a, ap, phi, alpha, converged):
     """:func:`element_loads` over 1-D arrays ``vx, vt, pitch, index``, in place."""
     for k in range(vx.size):
@@ -641,5 +642,5 @@ def element_loads_many(r, dr, chord, twist, airfoil_id, alpha_tab, cl_tab, cd_ta
         (fn[k], ft[k], a[k], ap[k], phi[k], alpha[k],
          converged[k]) = _solve_element(r[i], chord[i], twist[i], airfoil_id[i], alpha_tab,
                                         cl_tab, cd_tab, n_alpha, n_blades, hub_radius,
-                                        tip_radius, cos_precone, rho, flags, vx[k], vt[k],
+                                        tip_radius, cos_cone[i], rho, flags, vx[k], vt[k],
                                         pitch[k])

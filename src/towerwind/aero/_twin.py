@@ -44,7 +44,7 @@ def _state(packed, i: int, phi: float, vx: float, vt: float, pitch: float) -> di
     sigma = B * packed.chord[i] / (2 * np.pi * r)
     k = sigma * cn / (4 * F * s * s)
     kp = sigma * ct / (4 * F * s * c) if flags[2] else 0.0
-    lam = vt / (vx * packed.cos_precone)
+    lam = vt / (vx * packed.cos_cone[i])
     if phi > 0:
         if k <= 2 / 3:
             a = k / (1 + k)
@@ -79,11 +79,11 @@ def element_solution_twin(packed, vx: float, vt: float, pitch: float, i: int):
     else:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
     st = _state(packed, i, phi, vx, vt, pitch)
-    vxn = vx * packed.cos_precone
+    vxn = vx * packed.cos_cone[i]
     w2 = (vxn * (1 - st["a"])) ** 2 + (vt * (1 + st["ap"])) ** 2
     q = 0.5 * packed.rho * w2 * packed.chord[i]
     s, c = np.sin(phi), np.cos(phi)
-    fn = q * (st["cl"] * c + st["cd"] * s) * packed.cos_precone
+    fn = q * (st["cl"] * c + st["cd"] * s) * packed.cos_cone[i]
     ft = q * (st["cl"] * s - st["cd"] * c)
     alpha = float(np.arctan2(np.sin(st["alpha"]), np.cos(st["alpha"])))
     return fn, ft, st["a"], st["ap"], phi, alpha, True

@@ -80,10 +80,11 @@ class PackedRotor(NamedTuple):
     Attributes
     ----------
     r : ndarray (m), shape (n,)
-        Element centre distance from the shaft axis, ``radius * cos(precone)``.
+        Element centre distance from the shaft axis, ``radius * cos(precone) -
+        precurve * sin(precone)`` (:meth:`~towerwind.turbine.Rotor.projected_radius`).
     dr : ndarray (m), shape (n,)
-        Radial integration weight along the blade: ``rotor.element_length`` by
-        default (see :func:`quadrature_weights`).
+        Integration weight along the blade: ``rotor.element_length`` by default (see
+        :func:`quadrature_weights`), lengthened by the precurve's slope.
     chord : ndarray (m), shape (n,)
     twist : ndarray (rad), shape (n,)
         Positive towards feather.
@@ -96,8 +97,10 @@ class PackedRotor(NamedTuple):
     n_alpha : ndarray of int64, shape (n_airfoils,)
     n_blades : int
     hub_radius, tip_radius : float (m)
-        Projected on the rotor plane (times ``cos(precone)``).
-    cos_precone : float (-)
+        Projected on the rotor plane.
+    cos_cone : ndarray (-), shape (n,)
+        Cosine of each element's cone: precone plus the precurve's local slope
+        (:meth:`~towerwind.turbine.Rotor.local_cone_rad`).
     rho : float (kg/m^3)
         Air density.
     flags : ndarray of int64, shape (6,)
@@ -117,7 +120,7 @@ class PackedRotor(NamedTuple):
     n_blades: int
     hub_radius: float
     tip_radius: float
-    cos_precone: float
+    cos_cone: np.ndarray
     rho: float
     flags: np.ndarray
 
@@ -276,7 +279,9 @@ def pack_rotor(turbine: Turbine | str, *, air_density: float | None = None,
     t = _turbine(turbine)
     rho = optional_density(air_density, t.air_density)
     rot = t.rotor
-    cos_pc = float(np.cos(np.radians(rot.precone_deg)))
+    cone = rot.local_cone_rad()
+    # a curved element is longer than its step along the pitch axis
+    arc = np.sqrt(1.0 + np.tan(cone - np.radians(rot.precone_deg)) ** 2)
     airfoils = effective_airfoils(t)
     n_max = max(af.alpha_deg.size for af in airfoils)
     n_af = len(airfoils)
@@ -299,8 +304,8 @@ def pack_rotor(turbine: Turbine | str, *, air_density: float | None = None,
         return np.array(x, dtype=np.float64, order="C", copy=True)
 
     return PackedRotor(
-        r=f64(rot.radius * cos_pc),
-        dr=f64(quadrature_weights(t, quadrature)),
+        r=f64(rot.projected_radius()),
+        dr=f64(quadrature_weights(t, quadrature) * arc),
         chord=f64(rot.chord),
         twist=f64(np.radians(rot.twist_deg)),
         airfoil_id=np.array(rot.airfoil_id, dtype=np.int64, order="C", copy=True),
@@ -309,9 +314,9 @@ def pack_rotor(turbine: Turbine | str, *, air_density: float | None = None,
         cd_tab=cd_tab,
         n_alpha=n_alpha,
         n_blades=int(rot.n_blades),
-        hub_radius=float(rot.hub_radius * cos_pc),
-        tip_radius=float(rot.tip_radius * cos_pc),
-        cos_precone=cos_pc,
+        hub_radius=float(rot.projected_radius([rot.hub_radius])[0]),
+        tip_radius=float(rot.projected_radius([rot.tip_radius])[0]),
+        cos_cone=f64(np.cos(cone)),
         rho=rho,
         flags=_flags_with_hub_form(aero_flags(t), hub_loss_denominator),
     )
@@ -374,7 +379,7 @@ def solve_bem(packed: PackedRotor, axial_wind_speed: Any, rotor_speed: Any, pitc
     kern = K.rotor_loads_kernel_parallel if use_par else K.rotor_loads_kernel
     kern(packed.r, packed.dr, packed.chord, packed.twist, packed.airfoil_id,
          packed.alpha_tab, packed.cl_tab, packed.cd_tab, packed.n_alpha, packed.n_blades,
-         packed.hub_radius, packed.tip_radius, packed.cos_precone, packed.flags,
+         packed.hub_radius, packed.tip_radius, packed.cos_cone, packed.flags,
          vx, om, pt, rho, thrust, torque, conv, *el, store_elements)
     if not store_elements:
         return BemSolution(thrust.reshape(shape), torque.reshape(shape), conv.reshape(shape))

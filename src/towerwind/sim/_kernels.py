@@ -320,7 +320,7 @@ def rotor_aero(t, q, qd, pitch, ps, pw, pr, Qa, res):
             fn, ft, _a, _ap, _phi, _alpha, conv = element_loads(
                 pr.r, pr.dr, pr.chord, pr.twist, pr.airfoil_id, pr.alpha_tab, pr.cl_tab,
                 pr.cd_tab, pr.n_alpha, pr.n_blades, pr.hub_radius, pr.tip_radius,
-                pr.cos_precone, pr.rho, pr.flags, vn / cpc, vt, pitch, j)
+                pr.cos_cone, pr.rho, pr.flags, vn / cpc, vt, pitch, j)
             if not conv:
                 bad += 1.0
             fnn = fn / cpc

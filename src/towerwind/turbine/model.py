@@ -247,6 +247,12 @@ class Rotor(_Frozen):
         derived from the midpoints between stations, closed at hub and tip.
     precone_deg, shaft_tilt_deg : float (deg)
         Precone (positive downwind) and shaft tilt (positive nose up).
+    precurve : array_like (m), optional
+        Out-of-plane offset of each station's aerodynamic centre from the (coned) pitch
+        axis, positive downwind (AeroDyn's ``BlCrvAC``; prebent blades of upwind rotors
+        are negative). The BEM takes each element at its local cone, precone plus the
+        slope of the precurve, and at its radius projected on the rotor plane. Zero
+        (a straight blade) when omitted.
     overhang : float (m)
         Distance of the rotor apex upwind of the tower axis (positive upwind).
     hub_height : float (m)
@@ -266,6 +272,7 @@ class Rotor(_Frozen):
     shaft_tilt_deg: float = 0.0
     overhang: float = 0.0
     hub_height: float = 80.0
+    precurve: np.ndarray | None = None
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -335,6 +342,20 @@ class Rotor(_Frozen):
                 i = int(np.flatnonzero(dr <= 0)[0])
                 raise TurbineError(f"{_where(src, 'element_length')}[{i}]={dr[i]:g} m must be > 0")
         _set(self, "element_length", dr)
+        # a straight blade stays straight when replace() gives it other stations
+        if self.precurve is None or not np.any(np.asarray(self.precurve, float)):
+            pcv = np.zeros(n)
+        else:
+            pcv = _arr(self.precurve, "precurve", src)
+            if pcv.size != n:
+                raise TurbineError(f"{_where(src, 'precurve')} has {pcv.size} values, "
+                                   f"radius has {n} (give precurve with new stations)")
+            if np.any(np.abs(pcv) > 0.5 * rt):
+                i = int(np.flatnonzero(np.abs(pcv) > 0.5 * rt)[0])
+                raise TurbineError(f"{_where(src, 'precurve')}[{i}]={pcv[i]:g} m is more than "
+                                   f"half the tip radius ({rt:g} m): not an offset in metres")
+        pcv.setflags(write=False)
+        _set(self, "precurve", pcv)
         for nm in ("precone_deg", "shaft_tilt_deg", "overhang"):
             v = float(getattr(self, nm))
             if not np.isfinite(v):
@@ -352,9 +373,27 @@ class Rotor(_Frozen):
         """Swept area pi R^2 (m^2), the reference area of C_T, C_P."""
         return float(np.pi * self.tip_radius**2)
 
+    def local_cone_rad(self) -> np.ndarray:
+        """Cone angle of each element (rad, positive downwind): precone plus the
+        slope of the precurve along the pitch axis."""
+        pc = np.radians(self.precone_deg)
+        if self.radius.size < 2 or not np.any(self.precurve):
+            return np.full(self.radius.size, pc)
+        return pc + np.arctan(np.gradient(self.precurve, self.radius))
+
+    def projected_radius(self, r: Any = None) -> np.ndarray:
+        """Distance from the shaft axis (m) of the stations (or of radii ``r`` along the
+        pitch axis, precurve interpolated): r cos(precone) - precurve sin(precone)."""
+        pc = np.radians(self.precone_deg)
+        rr = self.radius if r is None else np.asarray(r, float)
+        x = self.precurve if r is None else np.interp(rr, self.radius, self.precurve)
+        return rr * np.cos(pc) - x * np.sin(pc)
+
     def to_dict(self) -> dict[str, Any]:
         d = super().to_dict()
         d["airfoil_id"] = [int(i) for i in self.airfoil_id]
+        if not np.any(self.precurve):
+            d.pop("precurve", None)  # straight blades keep the files as they were
         return d
 
 

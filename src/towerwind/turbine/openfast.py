@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import re
 import warnings
 from pathlib import Path
@@ -48,6 +49,19 @@ __all__ = ["TurbineWarning", "read_openfast_deck", "read_pitch_ipt"]
 
 class TurbineWarning(UserWarning):
     """A turbine description was built on an assumption (named in the message)."""
+
+
+#: openfast-io readers of modules that nothing in towerwind reads (offshore, BeamDyn,
+#: structural control, the VSContrl = 3 table, AeroDisk)
+_UNUSED_READERS = ("read_HydroDyn", "read_SeaState", "read_SubDyn", "read_ExtPtfm", "read_MAP",
+                   "read_MoorDyn", "read_BeamDyn", "read_StC", "read_spd_trq", "read_AeroDisk")
+
+#: ElastoDyn's platform degrees of freedom
+_PLATFORM_DOFS = ("PtfmSgDOF", "PtfmSwDOF", "PtfmHvDOF", "PtfmRDOF", "PtfmPDOF", "PtfmYDOF")
+
+
+def _skip_module(*args: Any, **kwargs: Any) -> None:
+    return None
 
 
 def _read_fst(path: Path) -> dict[str, Any]:
@@ -80,6 +94,12 @@ def _read_fst_unfiltered(path: Path) -> dict[str, Any]:
             discon_error.append(f"{type(exc).__name__}: {exc}")
 
     reader.read_DISCON_in = _read_discon_tolerant
+    # Modules towerwind never uses are not parsed: openfast-io fails on some published
+    # decks there (the rosco wheel's IEA-15 MW monopile HydroDyn, BAR_10's BeamDyn blade),
+    # and such a failure must not stop reading the rotor, tower and controller.
+    for method in _UNUSED_READERS:
+        if hasattr(reader, method):
+            setattr(reader, method, _skip_module)
     sink = io.StringIO()
     try:
         with contextlib.redirect_stdout(sink):
@@ -153,6 +173,41 @@ def read_pitch_ipt(path: str | Path) -> dict[str, Any]:
     }
 
 
+def _table_by_header(path: Path, first_column: str, n_rows: int) -> dict[str, list[float]] | None:
+    """Columns of an ElastoDyn distributed-properties table, named by its header line.
+
+    openfast-io reads these tables by position, in the current column order. Decks written
+    for older ElastoDyn versions carry more columns (``PitchAxis`` in the blade file,
+    FAST 7's ``TwGJStif`` … in the tower file), which it would then read shifted.
+    """
+    try:
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError:
+        return None
+    for i, line in enumerate(lines):
+        names = line.split()
+        if names and names[0] == first_column:
+            rows = [r.split() for r in lines[i + 2:i + 2 + n_rows]]
+            try:
+                values = [[float(x) for x in r[:len(names)]] for r in rows]
+            except ValueError:
+                return None
+            if len(values) != n_rows or any(len(r) != len(names) for r in values):
+                return None
+            return {name: [r[j] for r in values] for j, name in enumerate(names)}
+    return None
+
+
+def _fix_shifted_table(table: dict[str, Any], path: Path, first_column: str,
+                       count_key: str) -> None:
+    cols = _table_by_header(path, first_column, int(table.get(count_key, 0) or 0))
+    if cols is None:
+        return
+    for name, values in cols.items():
+        if name in table:
+            table[name] = values
+
+
 def _ua_constants(t: dict[str, Any]) -> dict[str, float] | None:
     """The table's Beddoes-Leishman constants, or None where AeroDyn runs no UA on it.
 
@@ -171,10 +226,106 @@ def _ua_constants(t: dict[str, Any]) -> dict[str, float] | None:
             "eta_e": 1.0 if eta is None else eta, "cutout_deg": 45.0 if cut is None else cut}
 
 
-def _polars(ad: dict[str, Any], names: list[str]) -> tuple[Airfoil, ...]:
+def _blend_tables(lo: dict[str, Any], hi: dict[str, Any], w: float) -> dict[str, Any]:
+    """(1 - w) lo + w hi on the union of both tables' angles of attack."""
+    if w <= 0.0:
+        return lo
+    if w >= 1.0:
+        return hi
+    alpha = np.union1d(np.asarray(lo["Alpha"], float), np.asarray(hi["Alpha"], float))
+    out = dict(lo if w < 0.5 else hi)
+    out["Alpha"] = alpha
+    for key in ("Cl", "Cd", "Cm"):
+        if lo.get(key) is None or hi.get(key) is None:
+            out[key] = None
+            continue
+        a = np.interp(alpha, np.asarray(lo["Alpha"], float), np.asarray(lo[key], float))
+        b = np.interp(alpha, np.asarray(hi["Alpha"], float), np.asarray(hi[key], float))
+        out[key] = (1.0 - w) * a + w * b
+    for key in ("alpha0", "C_nalpha", "Cd0"):
+        a, b = finite_float(lo.get(key)), finite_float(hi.get(key))
+        if a is not None and b is not None:
+            out[key] = (1.0 - w) * a + w * b
+    return out
+
+
+def _table_at(tabs: list[dict[str, Any]], key: str, value: float, log: bool = False
+              ) -> tuple[dict[str, Any], str]:
+    """The airfoil table at ``value`` of ``key``, linear between the bracketing tables."""
+    x = np.array([float(finite_float(t.get(key)) or 0.0) for t in tabs])
+    if log:
+        x = np.log(np.maximum(x, 1.0))
+        value = math.log(max(value, 1.0))
+    order = np.argsort(x)
+    xs = x[order]
+    if value <= xs[0] or value >= xs[-1]:
+        j = int(order[0] if value <= xs[0] else order[-1])
+        return tabs[j], f"table {j + 1} ({key} {tabs[j].get(key)})"
+    k = int(np.searchsorted(xs, value))
+    lo, hi = int(order[k - 1]), int(order[k])
+    w = (value - x[lo]) / (x[hi] - x[lo])
+    if w == 0.0 or w == 1.0:
+        j = lo if w == 0.0 else hi
+        return tabs[j], f"table {j + 1} ({key} {tabs[j].get(key)})"
+    return (_blend_tables(tabs[lo], tabs[hi], w),
+            f"tables {lo + 1}-{hi + 1} blended at {key} {math.exp(value) if log else value:.3g}")
+
+
+#: tip speed (m/s) at which the Reynolds number picks the tables of AFTabMod = 2 decks
+_RE_TIP_SPEED = 80.0
+
+
+def _select_tables(ad: dict[str, Any], reynolds: list[float | None]
+                   ) -> tuple[list[dict], list[str]]:
+    """One table per airfoil file, as AeroDyn's AFTabMod chooses it.
+
+    AFTabMod 1 takes the first table; 3 interpolates on UserProp, here at 0 (no flap
+    or other control input); 2 interpolates on the Reynolds number, here at each
+    airfoil's Re for a tip speed of ``_RE_TIP_SPEED`` (the steady surfaces have no Re
+    axis, so the choice is frozen and reported).
+    """
+    mode = int(finite_float(ad.get("AFTabMod")) or 1)
+    chosen, notes = [], []
+    for i, tabs in enumerate(ad["af_data"]):
+        if len(tabs) == 1 or mode not in (2, 3):
+            chosen.append(tabs[0])
+            if len(tabs) > 1:
+                notes.append(f"airfoil {i + 1}: first of {len(tabs)} tables (AFTabMod 1)")
+            continue
+        if mode == 3:
+            t, note = _table_at(tabs, "UserProp", 0.0)
+        else:
+            re = reynolds[i]
+            if re is None:
+                t, note = tabs[0], "table 1 (no element uses it)"
+            else:
+                t, note = _table_at(tabs, "Re", re, log=True)
+        chosen.append(t)
+        notes.append(f"airfoil {i + 1}: {note}")
+    return chosen, notes
+
+
+def _element_reynolds(ad: dict[str, Any], radius: np.ndarray, chord: np.ndarray,
+                      afid: np.ndarray, tip: float, fst: dict[str, Any]) -> list[float | None]:
+    nu = None
+    for value in (ad.get("KinVisc"), fst.get("KinVisc")):
+        nu = finite_float(value)
+        if nu is not None and nu > 0:
+            break
+    nu = nu if nu and nu > 0 else 1.46e-5
+    re = _RE_TIP_SPEED * radius / tip * chord / nu
+    out: list[float | None] = []
+    for i in range(len(ad["af_data"])):
+        k = afid == i
+        out.append(float(np.median(re[k])) if np.any(k) else None)
+    return out
+
+
+def _polars(ad: dict[str, Any], names: list[str],
+            tables: list[dict[str, Any]] | None = None) -> tuple[Airfoil, ...]:
     out = []
     for i, tabs in enumerate(ad["af_data"]):
-        t = tabs[0]
+        t = tabs[0] if tables is None else tables[i]
         nm = Path(str(names[i]).strip('"')).stem if i < len(names) else f"airfoil{i + 1}"
         cm = t.get("Cm")
         if cm is not None:
@@ -262,16 +413,41 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         edb = edb[0]
     if isinstance(adb, list):
         adb = adb[0]
+    fst = v.get("Fst", {})
+    if int(fst.get("MHK", 0) or 0) != 0:
+        raise TurbineError(f"{p}: a marine hydrokinetic deck (MHK = {fst['MHK']}); towerwind "
+                           "models wind turbines in air")
     if not ad or not adb or "af_data" not in ad:
         raise TurbineError(f"{p}: the deck has no AeroDyn15 module (CompAero must be 2)")
+    if not ed or not edt:
+        raise TurbineError(f"{p}: the deck has no full ElastoDyn module (CompElast = "
+                           f"{fst.get('CompElast')}); towerwind needs ElastoDyn's tower and "
+                           "drivetrain (CompElast 1 or 2)")
+    if not edb or "BlFract" not in edb:
+        raise TurbineError(
+            f"{p}: ElastoDyn's blade file {ed.get('BldFile1', '')!s} is missing; towerwind "
+            "takes the blade's mass and stiffness from it, also when the deck runs BeamDyn "
+            "(CompElast = 2)")
+    _warn_substructure(p, fst, ed)
+    ed_dir = (p.parent / str(fst.get("EDFile", "")).strip("\"'")).parent
+    _fix_shifted_table(edb, ed_dir / str(ed.get("BldFile1", "")).strip("\"'"), "BlFract",
+                       "NBlInpSt")
+    _fix_shifted_table(edt, ed_dir / str(ed.get("TwrFile", "")).strip("\"'"), "HtFract",
+                       "NTwInpSt")
     src = str(p)
     nb = int(ed["NumBl"])
     rh, rt = float(ed["HubRad"]), float(ed["TipRad"])
     span = np.asarray(adb["BlSpn"], float)
     radius = rh + span
     # AeroDyn nodes sit on root and tip; keep them as stations with half-cell lengths.
-    airfoils = _polars(ad, list(ad.get("AFNames", [])))
     afid = np.asarray(adb["BlAFID"], int) - 1
+    tables, table_notes = _select_tables(
+        ad, _element_reynolds(ad, radius, np.asarray(adb["BlChord"], float), afid, rt, fst))
+    if table_notes:
+        warnings.warn(f"{p}: airfoil files with several tables (AFTabMod = "
+                      f"{ad.get('AFTabMod')}): " + "; ".join(table_notes[:6])
+                      + ("; ..." if len(table_notes) > 6 else ""), TurbineWarning, stacklevel=2)
+    airfoils = _polars(ad, list(ad.get("AFNames", [])), tables)
     ua_on = _ua_mode_has_steady_state(ad)
     if ua_on:
         airfoils, afid = _ua_radial_range(ad, airfoils, afid, radius / rt)
@@ -290,6 +466,7 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         airfoil_id=afid,
         airfoils=airfoils,
         precone_deg=float(ed.get("PreCone(1)", 0.0)),
+        precurve=np.asarray(adb.get("BlCrvAC", np.zeros(span.size)), float),
         shaft_tilt_deg=tilt,
         overhang=-float(ed["OverHang"]),
         hub_height=hub_height,
@@ -371,6 +548,24 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         aero_options=aero_options,
         source=src,
     )
+
+
+def _warn_substructure(p: Path, fst: dict[str, Any], ed: dict[str, Any]) -> None:
+    """Warn that a deck's substructure or platform is not part of the turbine model."""
+    parts = [name for key, name in (("CompSub", "SubDyn"), ("CompHydro", "HydroDyn"),
+                                    ("CompMooring", "mooring"))
+             if int(fst.get(key, 0) or 0) != 0]
+    dofs = [d for d in _PLATFORM_DOFS if bool(ed.get(d, False))]
+    if dofs:
+        parts.append("platform DOFs " + ", ".join(dofs))
+    if not parts:
+        return
+    warnings.warn(
+        f"{p}: the deck has {' and '.join(parts)}; towerwind's tower is ElastoDyn's, "
+        f"clamped at TowerBsHt = {float(ed.get('TowerBsHt', 0.0)):g} m, so its built "
+        "frequencies leave the substructure out (identify the tower from the deck's records "
+        "with 'towerwind identify', which include it)",
+        TurbineWarning, stacklevel=3)
 
 
 #: structural quantities that must agree (relative) for a deck to be taken as a built-in
