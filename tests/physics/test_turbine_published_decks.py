@@ -87,3 +87,33 @@ def test_prebent_rotor_cp_matches_roscos_table(cases):
 def test_marine_deck_is_refused_by_name(cases):
     with pytest.raises(TurbineError, match="marine hydrokinetic"):
         load_turbine(cases / "MHK_RM1" / "MHK_RM1_Floating.fst")
+
+
+def test_rotor_ekf_starts_on_the_operating_branch_far_above_rated(cases, tmp_path):
+    # BAR_10 (206-m rotor, rated near 8 m/s) at 25 m/s: started at the rated wind, the
+    # ROSCO-style EKF settled at 2.5-3 m/s (RMSE 21.7 m/s in the quick demo); it now
+    # starts from the first sample's steady torque balance, as the fused filter does
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+    from towerwind.estimate.rotor import RotorEKF
+    from towerwind.io import channel_si, read_record
+
+    fst = cases / "BAR_10" / "BAR_10.fst"
+    out = tmp_path / "bar25.nc"
+    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "25",
+                                 "--ti", "0.1", "--duration", "90", "--seed", "4",
+                                 "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    ds = read_record(out)
+    t, _ = _load(fst)
+    ekf = RotorEKF(t)
+    est = ekf.run(ds)["RtVAvgxh_rotor_est"].values
+    keep = ds["time"].values >= 30
+    err = est[keep] - ds["RtVAvgxh"].values[keep]
+    assert float(np.sqrt(np.mean(err ** 2))) < 1.5
+    # step after a plain reset starts the same way as run
+    ekf.reset()
+    first = ekf.step(float(ds["RotSpeed"].values[0]), float(ds["BldPitch1"].values[0]),
+                     float(channel_si(ds, "GenTq")[0]))  # rpm, deg, N m
+    assert first == pytest.approx(est[0], rel=1e-9)

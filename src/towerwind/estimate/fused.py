@@ -48,6 +48,7 @@ from towerwind.estimate.correction import (
 )
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import (
+    steady_torque_wind,
     aero_block,
     fill_from_last,
     generator_torque_lss,
@@ -449,25 +450,8 @@ class FusedEstimator:
         torque in N m on the high-speed shaft. None when there is no such wind (rotor
         not turning, no or negative generator torque).
         """
-        ab = self._ab
-        om = float(rotor_speed)
-        if not (om > 1e-3 and math.isfinite(generator_torque) and generator_torque > 0
-                and math.isfinite(pitch)):
-            return None
-        lam_lo = kn.stall_tsr(ab, float(pitch))
-        lam = np.linspace(lam_lo, float(self.surface_.tsr[-1]), 600)
-        U = np.ascontiguousarray(om * ab[0] / lam)
-        F = np.empty(lam.size)
-        Q = np.empty(lam.size)
-        kn.aero_loads_run(ab, U, np.full(lam.size, om), np.full(lam.size, float(pitch)), F, Q)
-        need = ab[3] * generator_torque / ab[4]
-        # Q falls with lambda on this branch (the wind falls): the first sign change
-        below = np.nonzero(Q <= need)[0]
-        if below.size == 0 or below[0] == 0:
-            return None
-        i = below[0]
-        w = (Q[i - 1] - need) / (Q[i - 1] - Q[i])
-        return float(U[i - 1] + w * (U[i] - U[i - 1]))
+        return steady_torque_wind(self._ab, float(self.surface_.tsr[-1]), rotor_speed, pitch,
+                                  generator_torque)
 
     def reset(self, rotor_speed: float | None = None, wind: float | None = None,
               pitch: float = 0.0) -> None:

@@ -113,6 +113,36 @@ def hold_operating_inputs(ds: xr.Dataset, pitch: np.ndarray, torque: np.ndarray,
     return out[0], out[1]
 
 
+def steady_torque_wind(ab: np.ndarray, tsr_max: float, rotor_speed: float, pitch: float,
+                       generator_torque: float) -> float | None:
+    """Wind (m/s) of the steady torque balance on the operating branch, or None.
+
+    Q_a(U, Omega, beta) = N Q_g / eta with lambda between the stall-side limit
+    (:meth:`AeroSurface.stall_tsr`) and ``tsr_max`` (the surface's end), on the aero
+    block ``ab`` of :func:`aero_block`. Rotor speed in rad/s, pitch in rad, generator
+    torque in N m on the high-speed shaft. None when there is no such wind (rotor not
+    turning, no or negative generator torque).
+    """
+    om = float(rotor_speed)
+    if not (om > 1e-3 and math.isfinite(generator_torque) and generator_torque > 0
+            and math.isfinite(pitch)):
+        return None
+    lam_lo = kn.stall_tsr(ab, float(pitch))
+    lam = np.linspace(lam_lo, float(tsr_max), 600)
+    U = np.ascontiguousarray(om * ab[0] / lam)
+    F = np.empty(lam.size)
+    Q = np.empty(lam.size)
+    kn.aero_loads_run(ab, U, np.full(lam.size, om), np.full(lam.size, float(pitch)), F, Q)
+    need = ab[3] * generator_torque / ab[4]
+    # Q falls with lambda on this branch (the wind falls): the first sign change
+    below = np.nonzero(Q <= need)[0]
+    if below.size == 0 or below[0] == 0:
+        return None
+    i = below[0]
+    w = (Q[i - 1] - need) / (Q[i - 1] - Q[i])
+    return float(U[i - 1] + w * (U[i] - U[i - 1]))
+
+
 def generator_torque_lss(ds: xr.Dataset) -> np.ndarray:
     """Generator torque channel ``GenTq`` (HSS) in N m (the kernels apply the gearbox)."""
     from towerwind.io import channel_si
@@ -134,7 +164,11 @@ class RotorEKF:
     L_over_R, TI, R_m, Q11, Q33 : float, optional
         ROSCO constants (defaults :data:`ROSCO_CONSTANTS`).
     initial_wind : float (m/s), optional
-        Start of v_m (default: the turbine's rated wind speed).
+        Start of v_m. By default the filter starts from the wind of the first sample's
+        steady torque balance on the operating branch (:func:`steady_torque_wind`, as
+        :class:`~towerwind.estimate.FusedEstimator` does), the rated wind when there is
+        none. Started at the rated wind far above rated (high pitch), the filter can
+        settle on a spurious low-wind solution: 2.5-3 m/s for 25 m/s on the BAR_10 rotor.
     """
 
     def __init__(self, turbine: Any = None, *, surface: AeroSurface | None = None,
@@ -177,11 +211,24 @@ class RotorEKF:
         R = self.surface_.tip_radius
         self._const = np.concatenate([[dt, self._c("L_over_R") * R, self._c("TI"),
                                        self._c("R_m"), self._c("Q11"), self._c("Q33")], ab])
+        self._ab = ab
         self.reset()
         return self
 
+    def steady_wind(self, rotor_speed: float, pitch: float,
+                    generator_torque: float) -> float | None:
+        """Wind (m/s) of the steady torque balance (:func:`steady_torque_wind`), or None;
+        rotor speed in rad/s, pitch in rad, generator torque in N m (HSS)."""
+        return steady_torque_wind(self._ab, float(self.surface_.tsr[-1]), rotor_speed, pitch,
+                                  generator_torque)
+
     def reset(self, rotor_speed: float | None = None, wind: float | None = None) -> None:
-        """Restart at a rotor speed (rad/s, default rated) and mean wind (m/s)."""
+        """Restart at a rotor speed (rad/s, default rated) and mean wind (m/s).
+
+        Without ``wind`` (and no ``initial_wind``) :meth:`step` restarts at its first
+        sample from that sample's steady torque balance (:meth:`steady_wind`).
+        """
+        self._start_pending = wind is None and self.initial_wind is None
         t = self.turbine_
         om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
             else rotor_speed
@@ -206,8 +253,11 @@ class RotorEKF:
             raise InputDataError(f"pitch_deg={pitch_deg!r}, generator_torque="
                                  f"{generator_torque!r}: NaN before any finite value")
         self._last_inputs = (p, q)
-        return kn.rotor_ekf_step(self._const, self._work, rotor_speed_rpm * math.pi / 30,
-                                 math.radians(p), float(q))
+        om = rotor_speed_rpm * math.pi / 30
+        if self._start_pending:
+            self.reset(rotor_speed=om, wind=self.steady_wind(om, math.radians(p), float(q)))
+            self._start_pending = False
+        return kn.rotor_ekf_step(self._const, self._work, om, math.radians(p), float(q))
 
     def run(self, ds: xr.Dataset, *, rotor_speed: np.ndarray | None = None,
             prefix: str = "_rotor") -> xr.Dataset:
@@ -234,7 +284,11 @@ class RotorEKF:
         pit, qg = hold_operating_inputs(ds, pit, qg, om)
         U = np.empty(om.size)
         omh = np.empty(om.size)
-        self.reset(rotor_speed=float(om[0]) if om[0] > 0 else None)
+        first = int(np.argmax(om > 1e-3))
+        start = None if self.initial_wind is not None else self.steady_wind(
+            float(om[first]), float(pit[first]), float(qg[first]))
+        self.reset(rotor_speed=float(om[0]) if om[0] > 0 else None, wind=start)
+        self._start_pending = False
         kn.rotor_ekf_run(self._const, self._work, np.ascontiguousarray(om),
                          np.ascontiguousarray(pit), np.ascontiguousarray(qg), U, omh)
         notop = ~(om > 1e-3)
