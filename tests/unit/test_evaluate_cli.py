@@ -176,3 +176,28 @@ def test_thrust_in_kn_is_converted(tmp_path):
                     coords={"time": t})
     s = evaluate_record(ds, tmp_path, t_min=0.0)
     assert s["estimates"]["RtAeroFxh_est"]["thrust_mean_abs_error_percent"] == pytest.approx(2.0)
+
+
+def test_field_without_turbine_takes_the_rotor_from_the_files_fingerprint(case, tmp_path):
+    # `towerwind estimate` names its turbine in the estimate file by fingerprint; evaluate
+    # --field without --turbine used to average the field without a rotor radius
+    tmp, ds = case
+    fp = {"n_blades": 3, "tip_radius": RADIUS, "hub_height": HUB, "rated_power": 5e6,
+          "rated_rotor_speed_rpm": 12.0}
+    ds2 = ds.copy()
+    ds2.attrs["turbine_fingerprint"] = json.dumps(fp)
+    ds2.to_netcdf(tmp_path / "est_fp.nc")
+    outs = {}
+    for name, extra, src in (("explicit", ["--rotor-radius", str(RADIUS), "--hub-height",
+                                           str(HUB)], tmp / "est.nc"),
+                             ("fingerprint", [], tmp_path / "est_fp.nc")):
+        out = tmp_path / name
+        r = CliRunner().invoke(app, ["evaluate", str(src), "--field", str(tmp / "wind_u.npz"),
+                                     "--t-min", "60", "--out", str(out), *extra])
+        assert r.exit_code == 0, r.output + repr(r.exception)
+        outs[name] = json.loads((out / "summary.json").read_text())
+    a, b = outs["explicit"], outs["fingerprint"]
+    assert b["mean_comparison"]["RtVAvgxh_est"]["rotor_plane_mean_mps"] == pytest.approx(
+        a["mean_comparison"]["RtVAvgxh_est"]["rotor_plane_mean_mps"])
+    assert b["correlation_maps"]["RtVAvgxh"]["mean_inside_rotor"] == pytest.approx(
+        a["correlation_maps"]["RtVAvgxh"]["mean_inside_rotor"])

@@ -131,6 +131,18 @@ def register(app: typer.Typer) -> None:
             rotor_radius = rotor.tip_radius if rotor_radius is None else rotor_radius
             hub_height = rotor.hub_height if hub_height is None else hub_height
             n_blades = rotor.n_blades if n_blades is None else n_blades
+        elif rotor_radius is None or hub_height is None or n_blades is None:
+            # the estimate file names its turbine by fingerprint: radius, hub, blades
+            from towerwind.turbine.identity import parse_fingerprint
+
+            fp = parse_fingerprint(ds.attrs.get("turbine_fingerprint")) or {}
+            if rotor_radius is None:
+                rotor_radius = _attr_float(ds, "rotor_radius", "tip_radius") or fp.get(
+                    "tip_radius")
+            if hub_height is None:
+                hub_height = _attr_float(ds, "hub_height") or fp.get("hub_height")
+            if n_blades is None and fp.get("n_blades"):
+                n_blades = int(fp["n_blades"])
         wind_field = None
         if field is not None:
             wind_field = as_wind_field(field)

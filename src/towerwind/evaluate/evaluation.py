@@ -277,6 +277,13 @@ def _first_finite(*values):
     return None
 
 
+def _fingerprint(ds: xr.Dataset) -> dict[str, float]:
+    """The estimate file's turbine fingerprint (``towerwind estimate`` writes it), or {}."""
+    from towerwind.turbine.identity import parse_fingerprint
+
+    return parse_fingerprint(ds.attrs.get("turbine_fingerprint")) or {}
+
+
 def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, hub_height=None,
                     t_min=60.0, rotor_speed_rpm=None, n_blades=None, tower_fa_hz=None,
                     blade_hz=None, report_title=None) -> dict[str, Any]:
@@ -294,16 +301,18 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
         :func:`towerwind.evaluate.as_wind_field`) for the mean-wind map, the
         correlation maps and the rotor-plane mean of thesis Table 5.3.
     rotor_radius : float (m), optional
-        Rotor radius; default ``ds.attrs["rotor_radius"]`` or ``["tip_radius"]``.
+        Rotor radius; default ``ds.attrs["rotor_radius"]`` or ``["tip_radius"]``, then the
+        tip radius of the file's ``turbine_fingerprint`` (``towerwind estimate`` writes it).
     hub_height : float (m), optional
-        Hub height; default ``ds.attrs["hub_height"]``, then the field's.
+        Hub height; default ``ds.attrs["hub_height"]``, then the fingerprint's, then the
+        field's.
     t_min : float (s), optional
         Samples before ``t_min`` are ignored (default 60 s, the start-up).
     rotor_speed_rpm : float (rpm), optional
         For the 1P/3P marks; default the mean of ``RotSpeed`` over ``t >= t_min``,
         then ``ds.attrs["rotor_speed_rpm"]``.
     n_blades : int, optional
-        Default ``ds.attrs["n_blades"]`` or 3.
+        Default ``ds.attrs["n_blades"]``, the fingerprint's, or 3.
     tower_fa_hz : float (Hz), optional
         1st tower FA frequency to mark; default ``ds.attrs["tower_fa_frequency_hz"]``.
     blade_hz : float (Hz), optional
@@ -342,16 +351,19 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
 
     ctx = _Context()
     wind_field = as_wind_field(field) if field is not None else None
-    ctx.hub_height = _first_finite(hub_height, ds.attrs.get("hub_height"),
+    fp = _fingerprint(ds)
+    ctx.hub_height = _first_finite(hub_height, ds.attrs.get("hub_height"), fp.get("hub_height"),
                                    wind_field.attrs.get("hub_height") if wind_field else None)
     ctx.rotor_radius = _first_finite(rotor_radius, ds.attrs.get("rotor_radius"),
-                                     ds.attrs.get("tip_radius"))
+                                     ds.attrs.get("tip_radius"), fp.get("tip_radius"))
+    if n_blades is None:
+        n_blades = _first_finite(ds.attrs.get("n_blades"), fp.get("n_blades"))
     if rotor_speed_rpm is None and "RotSpeed" in ds.data_vars:
         rotor_speed_rpm = float(np.nanmean(np.asarray(ds["RotSpeed"].values, float)[sel]))
     rotor_speed_rpm = _first_finite(rotor_speed_rpm, ds.attrs.get("rotor_speed_rpm"))
     ctx.frequencies = turbine_frequencies(
         rotor_speed_rpm,
-        n_blades=int(n_blades if n_blades is not None else ds.attrs.get("n_blades", 3)),
+        n_blades=int(n_blades if n_blades is not None else 3),
         tower_fa_hz=_first_finite(tower_fa_hz, ds.attrs.get("tower_fa_frequency_hz")),
         blade_hz=_first_finite(blade_hz, ds.attrs.get("blade_frequency_hz")),
     )
