@@ -48,11 +48,11 @@ from towerwind.estimate.correction import (
 )
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import (
-    steady_torque_wind,
     aero_block,
     fill_from_last,
     generator_torque_lss,
     hold_operating_inputs,
+    steady_torque_wind,
 )
 from towerwind.estimate.tower import TowerModel, default_measurement_noise
 from towerwind.exceptions import (
