@@ -355,3 +355,25 @@ def test_precurve_is_checked_and_kept_in_turbine_files(tmp_path):
     back = load_turbine(path)
     np.testing.assert_allclose(back.rotor.precurve, bent.rotor.precurve, rtol=1e-9)  # 10 digits
     assert "precurve" not in load_turbine("windpact-1.5mw").rotor.to_dict()
+
+
+def test_precurve_angle_orients_the_elements_as_aerodyns_blcrvang():
+    # AeroDyn orients its elements by BlCrvAng; given as the precurve's slope it is the
+    # default, given as zero (an aerodynamic-centre offset, as on the NREL 5MW deck) the
+    # elements keep the precone
+    t = load_turbine("nrel-5mw")
+    rot = t.rotor
+    x = -1.0e-3 * (rot.radius - rot.hub_radius) ** 2  # 3.8 m at the tip, as the IEA-15
+    slope = np.degrees(np.arctan(np.gradient(x, rot.radius)))
+    a = rotor_loads(t.replace(rotor=rot.replace(precurve=x)), 11.0, 11.5, 0.5)
+    b = rotor_loads(t.replace(rotor=rot.replace(precurve=x, precurve_angle_deg=slope)),
+                    11.0, 11.5, 0.5)
+    c = rotor_loads(t.replace(rotor=rot.replace(precurve=x,
+                                                precurve_angle_deg=np.zeros_like(x))),
+                    11.0, 11.5, 0.5)
+    assert float(b["thrust"]) == pytest.approx(float(a["thrust"]), rel=1e-12)
+    assert float(c["thrust"]) > 1.005 * float(a["thrust"])
+    from towerwind.exceptions import TurbineError
+
+    with pytest.raises(TurbineError, match="degrees"):
+        rot.replace(precurve_angle_deg=np.full(rot.radius.size, 90.0))

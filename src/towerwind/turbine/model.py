@@ -253,6 +253,11 @@ class Rotor(_Frozen):
         are negative). The BEM takes each element at its local cone, precone plus the
         slope of the precurve, and at its radius projected on the rotor plane. Zero
         (a straight blade) when omitted.
+    precurve_angle_deg : array_like (deg), optional
+        Local out-of-plane angle of each station from the precurve, positive downwind
+        (AeroDyn's ``BlCrvAng``, which orients AeroDyn's elements); default the slope of
+        ``precurve``. Decks whose ``BlCrvAC`` only places the aerodynamic centre (the NREL
+        5MW, the WindPACT) give zero here.
     overhang : float (m)
         Distance of the rotor apex upwind of the tower axis (positive upwind).
     hub_height : float (m)
@@ -273,6 +278,7 @@ class Rotor(_Frozen):
     overhang: float = 0.0
     hub_height: float = 80.0
     precurve: np.ndarray | None = None
+    precurve_angle_deg: np.ndarray | None = None
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -356,6 +362,22 @@ class Rotor(_Frozen):
                                    f"half the tip radius ({rt:g} m): not an offset in metres")
         pcv.setflags(write=False)
         _set(self, "precurve", pcv)
+        ang = self.precurve_angle_deg
+        if ang is not None:
+            ang = _arr(ang, "precurve_angle_deg", src)
+            if ang.size != n:
+                if not np.any(ang):
+                    ang = None  # as for precurve: replace() with other stations
+                else:
+                    raise TurbineError(f"{_where(src, 'precurve_angle_deg')} has {ang.size} "
+                                       f"values, radius has {n} (give it with new stations)")
+            elif np.any(np.abs(ang) >= 60.0):
+                i = int(np.flatnonzero(np.abs(ang) >= 60.0)[0])
+                raise TurbineError(f"{_where(src, 'precurve_angle_deg')}[{i}]={ang[i]:g} deg: "
+                                   "an out-of-plane angle under 60 deg expected (degrees?)")
+            if ang is not None:
+                ang.setflags(write=False)
+        _set(self, "precurve_angle_deg", ang)
         for nm in ("precone_deg", "shaft_tilt_deg", "overhang"):
             v = float(getattr(self, nm))
             if not np.isfinite(v):
@@ -374,9 +396,11 @@ class Rotor(_Frozen):
         return float(np.pi * self.tip_radius**2)
 
     def local_cone_rad(self) -> np.ndarray:
-        """Cone angle of each element (rad, positive downwind): precone plus the
-        slope of the precurve along the pitch axis."""
+        """Cone angle of each element (rad, positive downwind): precone plus
+        ``precurve_angle_deg``, or the slope of the precurve along the pitch axis."""
         pc = np.radians(self.precone_deg)
+        if self.precurve_angle_deg is not None:
+            return pc + np.radians(self.precurve_angle_deg)
         if self.radius.size < 2 or not np.any(self.precurve):
             return np.full(self.radius.size, pc)
         return pc + np.arctan(np.gradient(self.precurve, self.radius))
@@ -394,6 +418,8 @@ class Rotor(_Frozen):
         d["airfoil_id"] = [int(i) for i in self.airfoil_id]
         if not np.any(self.precurve):
             d.pop("precurve", None)  # straight blades keep the files as they were
+        if self.precurve_angle_deg is None:
+            d.pop("precurve_angle_deg", None)
         return d
 
 

@@ -467,6 +467,9 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
         airfoils=airfoils,
         precone_deg=float(ed.get("PreCone(1)", 0.0)),
         precurve=np.asarray(adb.get("BlCrvAC", np.zeros(span.size)), float),
+        # AeroDyn orients its elements by BlCrvAng, not by the slope of BlCrvAC (which
+        # on the NREL 5MW deck only places the aerodynamic centre)
+        precurve_angle_deg=np.asarray(adb["BlCrvAng"], float) if "BlCrvAng" in adb else None,
         shaft_tilt_deg=tilt,
         overhang=-float(ed["OverHang"]),
         hub_height=hub_height,
