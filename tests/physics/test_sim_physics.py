@@ -123,3 +123,21 @@ def test_aero_coupling_per_stage_agrees_with_the_extrapolation():
     for ch in ("TTDspFA", "RtAeroFxh", "RotSpeed", "OoPDefl1"):
         err = float(np.abs(a[ch] - b[ch]).max())
         assert err < 0.01 * float(np.abs(b[ch]).max() + np.ptp(b[ch].values)), ch
+
+
+def test_steady_state_of_a_prebent_rotor_is_its_bem():
+    # uniform steady wind on an untilted, coned, prebent rotor at fixed speed and pitch:
+    # the simulator's mean loads are the steady BEM's. Its blade geometry had left the
+    # precurve out of the element radius (thrust +0.27 %, torque -0.20 % on this rotor)
+    from towerwind.aero import rotor_loads
+
+    t = load_turbine(WP)
+    rot = t.rotor
+    bent = t.replace(rotor=rot.replace(precurve=-0.003 * (rot.radius - rot.hub_radius) ** 2,
+                                       shaft_tilt_deg=0.0, precone_deg=-3.0))
+    field = steady_wind_field(bent, 12.0, shear_exponent=0.0)
+    ds = simulate(bent, field, duration=40.0, fixed_rotor_speed_rpm=20.463, fixed_pitch_deg=3.0,
+                  tower_ss_modes=0).sel(time=slice(20.0, None))
+    b = rotor_loads(bent, 12.0, 20.463, 3.0)
+    assert float(ds.RtAeroFxh.mean()) == pytest.approx(float(b.thrust), rel=2e-5)
+    assert float(ds.RtAeroMxh.mean()) == pytest.approx(float(b.torque), rel=2e-5)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from towerwind.aero.surfaces import coefficient_surface, read_rosco_cp_ct_cq
-from towerwind.exceptions import TurbineError
+from towerwind.exceptions import NotOperatingError, TurbineError
 from towerwind.turbine import load_turbine
 from towerwind.turbine.openfast import TurbineWarning
 
@@ -114,6 +114,85 @@ def test_rotor_ekf_starts_on_the_operating_branch_far_above_rated(cases, tmp_pat
     assert float(np.sqrt(np.mean(err ** 2))) < 1.5
     # step after a plain reset starts the same way as run
     ekf.reset()
-    first = ekf.step(float(ds["RotSpeed"].values[0]), float(ds["BldPitch1"].values[0]),
-                     float(channel_si(ds, "GenTq")[0]))  # rpm, deg, N m
+    rpm, pitch = ds["RotSpeed"].values, ds["BldPitch1"].values
+    qg = channel_si(ds, "GenTq")  # N m
+    first = ekf.step(float(rpm[0]), float(pitch[0]), float(qg[0]))  # rpm, deg, N m
     assert first == pytest.approx(est[0], rel=1e-9)
+    # a record that starts stopped, and stops again: run restarts at each first operating
+    # sample as step does (it had started at sample 0 at the rated rotor speed and never
+    # restarted: RMSE 0.64 -> 0.90 m/s with 100 stopped samples in front)
+    stopped = ds.copy(deep=True)
+    rot = stopped["RotSpeed"].values
+    rot[:100] = 0.0
+    rot[4000:4100] = 0.0
+    est2 = RotorEKF(t).run(stopped)["RtVAvgxh_rotor_est"].values
+    assert np.all(np.isnan(est2[:100])) and np.all(np.isnan(est2[4000:4100]))
+    online = RotorEKF(t).fit(stopped)
+    for k in list(range(98, 400)) + list(range(4000, 4300)):  # each stop restarts
+        if rot[k] > 0:
+            assert online.step(float(rot[k]), float(pitch[k]), float(qg[k])) == pytest.approx(
+                est2[k], rel=1e-9)
+        else:
+            with pytest.raises(NotOperatingError):
+                online.step(float(rot[k]), float(pitch[k]), float(qg[k]))
+    late = keep & ~np.isnan(est2)
+    err2 = est2[late] - ds["RtVAvgxh"].values[late]
+    assert float(np.sqrt(np.mean(err2 ** 2))) < 1.5
+
+
+def test_olaf_and_beamdyn_decks_say_what_towerwind_models_instead(cases):
+    _, msgs = _load(cases / "IEA-15-240-RWT" / "IEA-15-240-RWT-OLAF" / "IEA-15-240-RWT_OLAF.fst")
+    assert any("OLAF" in m and "steady BEM" in m for m in msgs)
+    _, msgs = _load(cases / "BAR_10" / "BAR_10.fst")
+    assert any("BeamDyn" in m and "BAR_10_ElastoDyn_blade.dat" in m for m in msgs)
+
+
+def test_a_deck_openfast_io_cannot_parse_names_the_file_and_the_version(cases):
+    # this deck's .fst has lines (NRotors, CompSoil, MirrorRotor) openfast-io 5.0 does not
+    # know; the message said only "invalid literal for int()"
+    with pytest.raises(TurbineError, match=r"openfast-io \S+ could not read the main input "
+                                           r"file \(\.fst\).*another OpenFAST version"):
+        load_turbine(cases / "5MW_Land_Simulink" / "5MW_Land_Simulink.fst")
+
+
+def test_simulate_sizes_the_field_of_a_large_rotor_on_a_low_hub(cases, tmp_path):
+    # IEA-15: 1.25 D = 310 m of grid around a 150-m hub reached below ground, and
+    # `simulate --wind-speed` refused the deck, advising a grid option it does not have
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+    from towerwind.io import read_record
+
+    fst = cases / "IEA-15-240-RWT" / "IEA-15-240-RWT-Monopile" / "IEA-15-240-RWT-Monopile.fst"
+    out = tmp_path / "iea.nc"
+    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "12",
+                                 "--ti", "0.1", "--duration", "30", "--seed", "5",
+                                 "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    ds = read_record(out)
+    assert 4.0 < float(ds["RotSpeed"].values[-1]) < 9.0  # rpm, around the rated 7.56
+
+
+def test_rosco_decks_pitch_regulates_where_kp_crosses_zero(cases, tmp_path):
+    # BAR_10's DISCON takes PC_GS_KP through zero at 20.7 deg while PC_GS_KI keeps about a
+    # third of its first value. One factor from KP for both gains had left the integral
+    # action 10-40x too weak there: at 20 m/s the pitch stood still (20.86 +- 0.05 deg) and
+    # the rotor ran from 6.8 to 8.1 rpm, 10.1 rpm with another seed (rated 7.88)
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+    from towerwind.io import read_record
+
+    fst = cases / "BAR_10" / "BAR_10.fst"
+    out = tmp_path / "bar20.nc"
+    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "20",
+                                 "--duration", "150", "--seed", "32", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    ds = read_record(out)
+    keep = ds["time"].values >= 30
+    rpm, pitch = ds["RotSpeed"].values[keep], ds["BldPitch1"].values[keep]
+    t, _ = _load(fst)
+    rated = t.controller.rated_rotor_speed_rpm
+    assert float(np.std(pitch)) > 0.4
+    assert float(np.mean(rpm)) == pytest.approx(rated, rel=0.03)
+    assert float(np.max(rpm)) < 1.15 * rated

@@ -376,4 +376,35 @@ def test_precurve_angle_orients_the_elements_as_aerodyns_blcrvang():
     from towerwind.exceptions import TurbineError
 
     with pytest.raises(TurbineError, match="degrees"):
-        rot.replace(precurve_angle_deg=np.full(rot.radius.size, 90.0))
+        rot.replace(precurve=x, precurve_angle_deg=np.full(rot.radius.size, 90.0))
+
+
+def test_removing_the_precurve_straightens_the_blade_angles_included():
+    t = load_turbine("nrel-5mw")
+    rot = t.rotor
+    x = -1.0e-3 * (rot.radius - rot.hub_radius) ** 2
+    bent = rot.replace(precurve=x, precurve_angle_deg=np.degrees(np.arctan(
+        np.gradient(x, rot.radius))))
+    straight = bent.replace(precurve=None)
+    assert straight.precurve_angle_deg is None
+    np.testing.assert_allclose(straight.local_cone_rad(), np.radians(rot.precone_deg))
+
+
+def test_precurve_on_a_coned_blade_pins_both_signs():
+    # a straight blade coned -6 deg, written as precone -3 deg plus a precurve of slope
+    # tan(-3 deg) on stations s = rho cos 3 deg: the same positions (radial s cos 6/cos 3,
+    # axial 2 s sin(-3)), cones and element lengths. Either sign flipped (the projected
+    # radius r cos(pc) - x sin(pc), or the local cone pc + atan(dx/dr)) breaks it.
+    t = load_turbine("nrel-5mw")
+    rot = t.rotor
+    c3 = np.cos(np.radians(3.0))
+    straight = t.replace(rotor=rot.replace(precone_deg=-6.0))
+    s = rot.radius * c3
+    written = t.replace(rotor=rot.replace(
+        precone_deg=-3.0, radius=s, hub_radius=rot.hub_radius * c3,
+        tip_radius=rot.tip_radius * c3, element_length=rot.element_length * c3,
+        precurve=s * np.tan(np.radians(-3.0))))
+    args = ([8.0, 11.0, 16.0], [9.0, 11.5, 12.1], [0.0, 0.5, 10.0])
+    a, b = rotor_loads(straight, *args), rotor_loads(written, *args)
+    np.testing.assert_allclose(b["thrust"].values, a["thrust"].values, rtol=1e-10)
+    np.testing.assert_allclose(b["torque"].values, a["torque"].values, rtol=1e-10)

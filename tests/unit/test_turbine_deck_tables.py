@@ -51,3 +51,9 @@ def test_distributed_table_is_read_by_header_names(tmp_path):
     assert cols["PitchAxis"] == [0.5, 0.3]
     assert _table_by_header(p, "BlFract", 3) is None  # fewer rows than the count: not guessed
     assert _table_by_header(p, "HtFract", 2) is None  # not this file's table
+
+
+def test_reynolds_tables_without_their_reynolds_number_take_the_first():
+    tabs = [_table(0.0, 0.0, 0.0), _table(1e8, 0.0, 1.0)]
+    chosen, notes = _select_tables({"AFTabMod": 2, "af_data": [tabs]}, [1e7])
+    assert chosen[0] is tabs[0] and "not every table gives its Re" in notes[0]

@@ -99,8 +99,10 @@ def test_a_gain_schedule_that_crosses_zero_is_held_where_it_does(discon):
     v = read_discon(discon)
     v["PC_GS_KP"] = np.array([-0.02, -0.01, 0.001])
     c, notes = controller_from_discon(v, gearbox_ratio=97.0, tip_radius=63.0, dt=0.01)
-    np.testing.assert_allclose(c.gain_schedule_factor, [1.0, 0.5])
-    assert any("changes sign above" in n for n in notes)
+    np.testing.assert_allclose(c.gain_schedule_factor, [1.0, 0.5, 0.5])
+    assert any("PC_GS_KP changes sign above" in n for n in notes)
+    # KI is scheduled on its own, over the whole table (it had taken KP's factor)
+    np.testing.assert_allclose(c.gain_schedule_factor_ki, v["PC_GS_KI"] / v["PC_GS_KI"][0])
 
 
 @pytest.mark.parametrize("entries,const_power,tsr", [

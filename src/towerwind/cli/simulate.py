@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import typer
@@ -138,6 +139,11 @@ def register(app: typer.Typer) -> None:
                 from towerwind.wind import generate_field
 
                 width = 10.0 * round(0.125 * t.rotor.diameter + 0.5)  # ~1.25 D, 10 m steps
+                # a grid that reaches below ground is refused: a rotor whose hub sits low
+                # for its size (the IEA-15: 1.25 D = 310 m around a 150-m hub) gets the
+                # widest that fits, still covering the rotor
+                width = min(width, 10.0 * math.floor((2.0 * t.rotor.hub_height - 1.0) / 10.0))
+                width = max(width, 2.05 * t.rotor.tip_radius)
                 field = generate_field(
                     mean_wind_speed=wind_speed, hub_height=t.rotor.hub_height,
                     grid_width=width, duration=duration + width / wind_speed + 5.0, dt=0.05,

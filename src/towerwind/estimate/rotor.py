@@ -232,7 +232,9 @@ class RotorEKF:
         t = self.turbine_
         om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
             else rotor_speed
-        v = (self.initial_wind or t.controller.rated_wind_speed) if wind is None else wind
+        v = wind if wind is not None else (
+            self.initial_wind if self.initial_wind is not None
+            else t.controller.rated_wind_speed)
         w = np.zeros(13)
         w[0] = om
         w[2] = v
@@ -242,6 +244,8 @@ class RotorEKF:
     def step(self, rotor_speed_rpm: float, pitch_deg: float, generator_torque: float) -> float:
         """One sample: rotor speed (rpm), pitch (deg), generator torque (N m, HSS) -> wind (m/s)."""
         if not rotor_speed_rpm > 0:
+            # the next operating sample restarts the filter, as run does after a stop
+            self._start_pending = self.initial_wind is None
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the rotor EKF needs "
                                     "an operating rotor (> 0 rpm)")
         # a NaN pitch or torque is held at the channel's last finite value, as run does:
@@ -284,14 +288,24 @@ class RotorEKF:
         pit, qg = hold_operating_inputs(ds, pit, qg, om)
         U = np.empty(om.size)
         omh = np.empty(om.size)
-        first = int(np.argmax(om > 1e-3))
-        start = None if self.initial_wind is not None else self.steady_wind(
-            float(om[first]), float(pit[first]), float(qg[first]))
-        self.reset(rotor_speed=float(om[0]) if om[0] > 0 else None, wind=start)
-        self._start_pending = False
-        kn.rotor_ekf_run(self._const, self._work, np.ascontiguousarray(om),
-                         np.ascontiguousarray(pit), np.ascontiguousarray(qg), U, omh)
+        om = np.ascontiguousarray(om)
+        pit = np.ascontiguousarray(pit)
+        qg = np.ascontiguousarray(qg)
         notop = ~(om > 1e-3)
+        # the filter (re)starts at the first operating sample and after every stop, from
+        # that sample's steady torque balance: the state from before a stop says nothing
+        # about the wind after it (the stopped samples themselves are not estimated)
+        starts = np.flatnonzero(~notop & np.r_[True, notop[:-1]])
+        ends = np.r_[starts[1:], om.size]
+        U[:] = np.nan
+        omh[:] = np.nan
+        for a, b in zip(starts, ends, strict=True):
+            start = None if self.initial_wind is not None else self.steady_wind(
+                float(om[a]), float(pit[a]), float(qg[a]))
+            self.reset(rotor_speed=float(om[a]), wind=start)
+            self._start_pending = False
+            kn.rotor_ekf_run(self._const, self._work, om[a:b], pit[a:b], qg[a:b], U[a:b],
+                             omh[a:b])
         U[notop] = np.nan
         out = xr.Dataset(coords={"time": ds["time"].values})
         out[f"RtVAvgxh{prefix}_est"] = ("time", U, {"units": "m/s",

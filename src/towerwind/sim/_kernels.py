@@ -95,6 +95,7 @@ class PackedStructure(NamedTuple):
     cos_pc: float
     sin_pc: float
     s_aero: np.ndarray      # (ne,) element distance from the apex along the blade (m)
+    x_aero: np.ndarray      # (ne,) precurve: offset normal to the coned blade, downwind (m)
     tower_height: float
     tower_m0_fa: np.ndarray  # (n,) int mu phi dz of the fore-aft modes (0 elsewhere)
     tower_m1_fa: np.ndarray  # (n,) int mu z phi dz
@@ -165,6 +166,7 @@ class PackedController(NamedTuple):
     aw_gain: float         # ACH anti-windup gain (1/s)
     gs_pitch: np.ndarray   # (m,) rad
     gs_factor: np.ndarray  # (m,)
+    gs_factor_ki: np.ndarray  # (m,) integral gain's own factor (ROSCO: KI scheduled apart)
     min_pitch: float
     max_pitch: float
     max_rate: float
@@ -287,11 +289,12 @@ def rotor_aero(t, q, qd, pitch, ps, pw, pr, Qa, res):
         qb = 0.0
         for j in range(ne):
             sj = ps.s_aero[j]
+            xj = ps.x_aero[j]
             dr = pr.dr[j]
             phij = ps.flap_phi[j] if nflap > 0 else 0.0
-            rx = ax + sj * eb0
-            ry = ay + sj * eb1
-            rz = az + sj * eb2
+            rx = ax + sj * eb0 + xj * n0
+            ry = ay + sj * eb1 + xj * n1
+            rz = az + sj * eb2 + xj * n2
             # structural velocity: tower-top translation and rotation, flap (spin is in vt)
             vsx = vxt + wy * rz + bdk * phij * n0
             vsy = vyt - wx * rz + bdk * phij * n1
@@ -316,7 +319,8 @@ def rotor_aero(t, q, qd, pitch, ps, pw, pr, Qa, res):
             vry = v - vsy
             vrz = w - vsz
             vn = vrx * n0 + vry * n1 + vrz * n2
-            vt = omega * sj * cpc - (vrx * em0 + vry * em1 + vrz * em2)
+            # pr.r[j]: the element's distance from the shaft, precurve included
+            vt = omega * pr.r[j] - (vrx * em0 + vry * em1 + vrz * em2)
             fn, ft, _a, _ap, _phi, _alpha, conv = element_loads(
                 pr.r, pr.dr, pr.chord, pr.twist, pr.airfoil_id, pr.alpha_tab, pr.cl_tab,
                 pr.cd_tab, pr.n_alpha, pr.n_blades, pr.hub_radius, pr.tip_radius,
@@ -336,7 +340,7 @@ def rotor_aero(t, q, qd, pitch, ps, pw, pr, Qa, res):
             thrust += fn * dr
             torque += ft * pr.r[j] * dr
             # tilt moment about the apex along +y (the hub's aerodynamic pitching moment)
-            tilt_moment += sj * (eb2 * Fx - eb0 * Fz)
+            tilt_moment += (sj * eb2 + xj * n2) * Fx - (sj * eb0 + xj * n0) * Fz
             qb += fnn * phij * dr
             vsum += vrx * xs0 + vry * xs1 + vrz * xs2
         if nflap > 0:
@@ -515,6 +519,12 @@ def gain_schedule(pc, pitch):
 
 
 @njit(**_JIT)
+def gain_schedule_ki(pc, pitch):
+    """The integral gain's gain-schedule factor at ``pitch`` (rad)."""
+    return np.interp(pitch, pc.gs_pitch, pc.gs_factor_ki)
+
+
+@njit(**_JIT)
 def controller_step(pc, cs, t, w_gen_hss, w_rotor, pitch_meas):
     """One action of the discrete controller at time t: updates ``cs`` (see CS_* slots).
 
@@ -549,12 +559,13 @@ def controller_step(pc, cs, t, w_gen_hss, w_rotor, pitch_meas):
     err = w_lss - pc.w_ref_lss
     if pc.style == STYLE_BASELINE:
         gk = gain_schedule(pc, cs[CS_CMD])
+        gki = gain_schedule_ki(pc, cs[CS_CMD])
         cs[CS_INTEG] += err * elapsed
-        lo = pc.min_pitch / (gk * pc.ki) if pc.ki > 0.0 else 0.0
-        hi = pc.max_pitch / (gk * pc.ki) if pc.ki > 0.0 else 0.0
+        lo = pc.min_pitch / (gki * pc.ki) if pc.ki > 0.0 else 0.0
+        hi = pc.max_pitch / (gki * pc.ki) if pc.ki > 0.0 else 0.0
         if pc.ki > 0.0:
             cs[CS_INTEG] = min(max(cs[CS_INTEG], lo), hi)
-        cmd = gk * (pc.kp * err + pc.ki * cs[CS_INTEG])
+        cmd = gk * pc.kp * err + gki * pc.ki * cs[CS_INTEG]
         if pc.kd > 0.0:
             cmd += gk * _derivative(pc, cs, err, elapsed)
         cmd = min(max(cmd, pc.min_pitch), pc.max_pitch)

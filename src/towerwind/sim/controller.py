@@ -81,6 +81,7 @@ class ControllerSettings:
     anti_windup: float
     gain_schedule_pitch: np.ndarray
     gain_schedule_factor: np.ndarray
+    gain_schedule_factor_ki: np.ndarray
     min_pitch: float
     max_pitch: float
     max_pitch_rate: float
@@ -201,6 +202,9 @@ def controller_settings(turbine: Turbine, *, style: str = "auto", dt: float | No
         anti_windup=float(anti_windup),
         gain_schedule_pitch=np.radians(c.gain_schedule_pitch_deg),
         gain_schedule_factor=np.asarray(c.gain_schedule_factor, float),
+        gain_schedule_factor_ki=np.asarray(
+            c.gain_schedule_factor if c.gain_schedule_factor_ki is None
+            else c.gain_schedule_factor_ki, float),
         min_pitch=np.radians(c.min_pitch_deg),
         max_pitch=np.radians(c.max_pitch_deg),
         max_pitch_rate=np.radians(c.max_pitch_rate_deg_s),
@@ -261,6 +265,7 @@ def pack_controller(settings: ControllerSettings, dt_sim: float, *, enabled: boo
         aw_gain=aw,
         gs_pitch=np.ascontiguousarray(s.gain_schedule_pitch, dtype=np.float64),
         gs_factor=np.ascontiguousarray(s.gain_schedule_factor, dtype=np.float64),
+        gs_factor_ki=np.ascontiguousarray(s.gain_schedule_factor_ki, dtype=np.float64),
         min_pitch=s.min_pitch,
         max_pitch=s.max_pitch,
         max_rate=s.max_pitch_rate,

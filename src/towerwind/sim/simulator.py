@@ -294,6 +294,7 @@ def _pack_structure(model: StructuralModel, turbine: Turbine, pr, locked: np.nda
         apex=model.apex.astype(np.float64), xs=xs, ys=ys, zs=zs,
         cos_pc=math.cos(pc), sin_pc=math.sin(pc),
         s_aero=np.ascontiguousarray(radius, dtype=np.float64),
+        x_aero=np.ascontiguousarray(turbine.rotor.precurve, dtype=np.float64),
         tower_height=float(turbine.tower.height),
         tower_m0_fa=m0_fa, tower_m1_fa=m1_fa, tower_m0_ss=m0_ss, tower_m1_ss=m1_ss,
         top_m=float(m_pts.sum()), top_mx=float(m_pts @ pos[:, 0]),
@@ -973,9 +974,10 @@ def _controller_state(s: ControllerSettings, pc: K.PackedController, x: np.ndarr
     err = w_lss - s.w_reference_lss
     if s.style == "baseline":
         gk = float(K.gain_schedule(pc, pitch0))
+        gki = float(K.gain_schedule_ki(pc, pitch0))
         if s.ki > 0:
-            integ = (pitch0 / gk - s.kp * err) / s.ki
-            lo, hi = s.min_pitch / (gk * s.ki), s.max_pitch / (gk * s.ki)
+            integ = (pitch0 - gk * s.kp * err) / (gki * s.ki)
+            lo, hi = s.min_pitch / (gki * s.ki), s.max_pitch / (gki * s.ki)
             cs[K.CS_INTEG] = min(max(integ, lo), hi)
         cs[K.CS_PD] = err  # derivative filter at rest
     else:

@@ -15,6 +15,8 @@ File format (YAML, SI units, angles in degrees)::
       twist_deg: [...]            # deg
       airfoil_id: [...]           # 0-based index into airfoils
       precone_deg: 0.0
+      precurve: [...]             # m, optional: out-of-plane offset per station, + downwind
+      precurve_angle_deg: [...]   # deg, optional: local cant (default the precurve's slope)
       shaft_tilt_deg: 5.0
       overhang: 3.3               # m, apex upwind of tower axis
       hub_height: 84.29           # m

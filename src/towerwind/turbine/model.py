@@ -222,6 +222,17 @@ class Airfoil(_Frozen):
             _check_reynolds(float(self.reynolds), _where(src, "reynolds"))
 
 
+def _interp_linear_ends(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """np.interp, extended linearly beyond the ends (hub and tip past element centres)."""
+    out = np.interp(x, xp, fp)
+    if xp.size < 2:
+        return out
+    lo, hi = x < xp[0], x > xp[-1]
+    out[lo] = fp[0] + (x[lo] - xp[0]) * (fp[1] - fp[0]) / (xp[1] - xp[0])
+    out[hi] = fp[-1] + (x[hi] - xp[-1]) * (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Rotor(_Frozen):
     """Aerodynamic rotor: blade elements and their airfoils.
@@ -256,8 +267,8 @@ class Rotor(_Frozen):
     precurve_angle_deg : array_like (deg), optional
         Local out-of-plane angle of each station from the precurve, positive downwind
         (AeroDyn's ``BlCrvAng``, which orients AeroDyn's elements); default the slope of
-        ``precurve``. Decks whose ``BlCrvAC`` only places the aerodynamic centre (the NREL
-        5MW, the WindPACT) give zero here.
+        ``precurve``; ignored (set to None) without a precurve. Decks whose ``BlCrvAC``
+        only places the aerodynamic centre (the NREL 5MW, the WindPACT) give zero here.
     overhang : float (m)
         Distance of the rotor apex upwind of the tower axis (positive upwind).
     hub_height : float (m)
@@ -362,7 +373,9 @@ class Rotor(_Frozen):
                                    f"half the tip radius ({rt:g} m): not an offset in metres")
         pcv.setflags(write=False)
         _set(self, "precurve", pcv)
-        ang = self.precurve_angle_deg
+        # a straight blade (no precurve) has no cant either: replace(precurve=None) on a
+        # deck's prebent rotor straightens it, angles included
+        ang = self.precurve_angle_deg if np.any(pcv) else None
         if ang is not None:
             ang = _arr(ang, "precurve_angle_deg", src)
             if ang.size != n:
@@ -410,7 +423,7 @@ class Rotor(_Frozen):
         pitch axis, precurve interpolated): r cos(precone) - precurve sin(precone)."""
         pc = np.radians(self.precone_deg)
         rr = self.radius if r is None else np.asarray(r, float)
-        x = self.precurve if r is None else np.interp(rr, self.radius, self.precurve)
+        x = self.precurve if r is None else _interp_linear_ends(rr, self.radius, self.precurve)
         return rr * np.cos(pc) - x * np.sin(pc)
 
     def to_dict(self) -> dict[str, Any]:
@@ -699,6 +712,9 @@ class Controller(_Frozen):
         interpolated at the current pitch (deg), held constant outside.
         The NREL baseline's G = 1/(1 + beta/KK) and the WindPACT power law are
         both stored as such tables.
+    gain_schedule_factor_ki : array_like, optional
+        A factor of its own for the integral gain, on the same pitch table (ROSCO
+        schedules KP and KI separately); default None: ``gain_schedule_factor``.
     min_pitch_deg, max_pitch_deg : float (deg)
     max_pitch_rate_deg_s : float (deg/s)
     pitch_actuator_time_constant : float (s)
@@ -724,6 +740,7 @@ class Controller(_Frozen):
     pitch_derivative_filter_s: float = 0.0
     gain_schedule_pitch_deg: np.ndarray = field(default_factory=lambda: np.array([0.0, 90.0]))
     gain_schedule_factor: np.ndarray = field(default_factory=lambda: np.array([1.0, 1.0]))
+    gain_schedule_factor_ki: np.ndarray | None = None
     min_pitch_deg: float = 0.0
     max_pitch_deg: float = 90.0
     max_pitch_rate_deg_s: float = 8.0
@@ -754,6 +771,12 @@ class Controller(_Frozen):
                                "length tables with increasing pitch and positive factors")
         _set(self, "gain_schedule_pitch_deg", gp)
         _set(self, "gain_schedule_factor", gf)
+        if self.gain_schedule_factor_ki is not None:
+            gi = _arr(self.gain_schedule_factor_ki, "gain_schedule_factor_ki", src)
+            if gi.size != gp.size or np.any(gi <= 0):
+                raise TurbineError(f"{_where(src, 'gain_schedule_factor_ki')} must have one "
+                                   "positive factor per gain_schedule_pitch_deg entry")
+            _set(self, "gain_schedule_factor_ki", gi)
         if self.torque_mode not in ("constant_power", "constant_torque"):
             raise TurbineError(f"{_where(src, 'torque_mode')} must be 'constant_power' or "
                                f"'constant_torque', got {self.torque_mode!r}")

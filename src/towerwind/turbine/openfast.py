@@ -64,6 +64,34 @@ def _skip_module(*args: Any, **kwargs: Any) -> None:
     return None
 
 
+#: openfast-io readers towerwind needs, and what each reads
+_USED_READERS = {
+    "read_MainInput": "the main input file (.fst)",
+    "read_ElastoDyn": "the ElastoDyn file",
+    "read_ElastoDynBlade": "the ElastoDyn blade file",
+    "read_ElastoDynTower": "the ElastoDyn tower file",
+    "read_InflowWind": "the InflowWind file",
+    "read_AeroDyn": "the AeroDyn file or its blade or airfoil files",
+    "read_ServoDyn": "the ServoDyn file",
+}
+
+
+def _tracked(fn: Any, name: str, log: list[str]) -> Any:
+    def call(*args: Any, **kwargs: Any) -> Any:
+        log.append(name)
+        return fn(*args, **kwargs)
+    return call
+
+
+def _openfast_io_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("openfast_io")
+    except PackageNotFoundError:  # pragma: no cover - dependency is declared
+        return "(unknown version)"
+
+
 def _read_fst(path: Path) -> dict[str, Any]:
     # the filters are restored after the read: openfast-io's first read imports ORBIT,
     # which calls warnings.filterwarnings("default") for the whole process (turning the
@@ -100,6 +128,10 @@ def _read_fst_unfiltered(path: Path) -> dict[str, Any]:
     for method in _UNUSED_READERS:
         if hasattr(reader, method):
             setattr(reader, method, _skip_module)
+    reading: list[str] = []  # the module being read when openfast-io fails, for the message
+    for method in _USED_READERS:
+        if hasattr(reader, method):
+            setattr(reader, method, _tracked(getattr(reader, method), method, reading))
     sink = io.StringIO()
     try:
         with contextlib.redirect_stdout(sink):
@@ -107,7 +139,11 @@ def _read_fst_unfiltered(path: Path) -> dict[str, Any]:
     except FileNotFoundError as exc:
         raise TurbineError(f"{path}: a file referenced by the deck is missing ({exc})") from exc
     except Exception as exc:  # openfast-io raises bare exceptions on bad decks
-        raise TurbineError(f"{path}: openfast-io could not read the deck ({exc})") from exc
+        where = _USED_READERS.get(reading[-1], reading[-1]) if reading else "the deck"
+        raise TurbineError(
+            f"{path}: openfast-io {_openfast_io_version()} could not read {where} ({exc}); "
+            "a file written for another OpenFAST version than openfast-io reads (lines "
+            "added or removed) fails this way") from exc
     if discon_error:
         reader.fst_vt["_discon_error"] = discon_error[0]
     return reader.fst_vt
@@ -253,6 +289,8 @@ def _table_at(tabs: list[dict[str, Any]], key: str, value: float, log: bool = Fa
               ) -> tuple[dict[str, Any], str]:
     """The airfoil table at ``value`` of ``key``, linear between the bracketing tables."""
     x = np.array([float(finite_float(t.get(key)) or 0.0) for t in tabs])
+    if log and not np.all(x > 0):
+        return tabs[0], f"table 1 (not every table gives its {key})"
     if log:
         x = np.log(np.maximum(x, 1.0))
         value = math.log(max(value, 1.0))
@@ -429,6 +467,18 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
             "takes the blade's mass and stiffness from it, also when the deck runs BeamDyn "
             "(CompElast = 2)")
     _warn_substructure(p, fst, ed)
+    wake = finite_float(ad.get("Wake_Mod", ad.get("WakeMod")))
+    if wake == 3:
+        warnings.warn(f"{p}: the deck's AeroDyn runs OLAF (free vortex wake, Wake_Mod = 3); "
+                      "towerwind's aerodynamics are the steady BEM of the same blade, so expect "
+                      "them to differ from the deck's records: calibrate on those records",
+                      TurbineWarning, stacklevel=2)
+    if int(fst.get("CompElast", 1) or 1) == 2:
+        warnings.warn(f"{p}: the deck's blades are BeamDyn's (CompElast = 2); the blade mass and "
+                      f"stiffness here come from ElastoDyn's blade file "
+                      f"{str(ed.get('BldFile1', '')).strip(chr(34))}, which OpenFAST then does not "
+                      "use: check that it describes the same blade", TurbineWarning,
+                      stacklevel=2)
     ed_dir = (p.parent / str(fst.get("EDFile", "")).strip("\"'")).parent
     _fix_shifted_table(edb, ed_dir / str(ed.get("BldFile1", "")).strip("\"'"), "BlFract",
                        "NBlInpSt")

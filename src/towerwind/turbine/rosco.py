@@ -132,15 +132,14 @@ def controller_from_discon(values: dict[str, Any], *, gearbox_ratio: float,
                            "tables with increasing angles")
     if kp[0] == 0.0:
         raise TurbineError(f"{src}: PC_GS_KP starts at zero; cannot form a schedule")
+    if ki[0] == 0.0:
+        raise TurbineError(f"{src}: PC_GS_KI starts at zero; cannot form a schedule")
     notes: list[str] = []
-    same = np.sign(kp) == np.sign(kp[0])
-    if not same.all():
-        # some tunings cross zero at high pitch (the rosco wheel's IEA-15 MW v2.2 file):
-        # keep the part with the first gain's sign, held constant beyond it
-        keep = max(1, int(np.flatnonzero(~same)[0]))
-        notes.append(f"PC_GS_KP changes sign above {np.degrees(angles[keep - 1]):.1f} deg; "
-                     "the schedule is held there")
-        angles, kp, ki = angles[:keep], kp[:keep], ki[:keep]
+    # KP and KI are scheduled apart, as ROSCO does: some tunings take KP through zero at
+    # high pitch (the rosco wheel's IEA-15 MW and BAR_10 files) while KI keeps 25-30 % of
+    # its first value; one factor from KP for both had left the loop nearly open there
+    f_kp = _held_at_sign_change(kp, angles, "PC_GS_KP", notes)
+    f_ki = _held_at_sign_change(ki, angles, "PC_GS_KI", notes)
     kd = _array(values, "PC_GS_KD") if "PC_GS_KD" in values else np.zeros(1)
     tf = _array(values, "PC_GS_TF") if "PC_GS_TF" in values else np.zeros(1)
     # ROSCO: pitch = PI(reference - generator speed) with negative gains, on the HSS
@@ -177,7 +176,6 @@ def controller_from_discon(values: dict[str, Any], *, gearbox_ratio: float,
     pa_tau = 0.0
     if float(values.get("PA_Mode", 0.0)) > 0 and float(values.get("PA_CornerFreq", 0.0)) > 0:
         pa_tau = 1.0 / float(values["PA_CornerFreq"])
-    notes.insert(0, "one gain-schedule factor table (from PC_GS_KP; PC_GS_KI scaled with it)")
     if tsr_tracking:
         notes.append("TSR tracking below rated replaced by the K omega^2 law (VS_Rgn2K)")
     for key, what in (("PS_Mode", "peak shaving"), ("SS_Mode", "set-point smoothing"),
@@ -200,7 +198,8 @@ def controller_from_discon(values: dict[str, Any], *, gearbox_ratio: float,
         pitch_kd=pitch_kd,
         pitch_derivative_filter_s=max(float(tf[0]), 0.0),
         gain_schedule_pitch_deg=np.degrees(angles),
-        gain_schedule_factor=kp / kp[0],
+        gain_schedule_factor=f_kp,
+        gain_schedule_factor_ki=f_ki,
         min_pitch_deg=math.degrees(fine),
         max_pitch_deg=math.degrees(float(values["PC_MaxPit"])),
         max_pitch_rate_deg_s=math.degrees(float(values["PC_MaxRat"])),
@@ -213,6 +212,21 @@ def controller_from_discon(values: dict[str, Any], *, gearbox_ratio: float,
         source=f"{src}{_SOURCE_SUFFIX}",
     )
     return ctrl, notes
+
+
+def _held_at_sign_change(gain: np.ndarray, angles: np.ndarray, name: str,
+                         notes: list[str]) -> np.ndarray:
+    """gain / gain[0] over the pitch table, held where the gain leaves the first one's sign
+    (a factor must stay positive)."""
+    f = gain / gain[0]
+    bad = ~(f > 0)
+    if bad.any():
+        k = max(1, int(np.flatnonzero(bad)[0]))
+        notes.append(f"{name} changes sign above {np.degrees(angles[k - 1]):.1f} deg; its "
+                     f"schedule is held there at {f[k - 1]:.3g} of its first value")
+        f = f.copy()
+        f[k:] = f[k - 1]
+    return f
 
 
 def discon_of(turbine: Any) -> Path | None:
