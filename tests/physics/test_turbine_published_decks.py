@@ -196,3 +196,60 @@ def test_rosco_decks_pitch_regulates_where_kp_crosses_zero(cases, tmp_path):
     assert float(np.std(pitch)) > 0.4
     assert float(np.mean(rpm)) == pytest.approx(rated, rel=0.03)
     assert float(np.max(rpm)) < 1.15 * rated
+
+
+def test_deck_notes_missing_discon_and_frozen_tower(cases, tmp_path):
+    import shutil
+
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+
+    src = cases / "NREL_2p8_127"
+    # the 2.8-127 deck runs with its tower DOFs off: its records have no tower motion
+    _, msgs = _load(src / "NREL-2p8-127.fst")
+    assert any("TwFADOF1, TwFADOF2 = False" in m for m in msgs)
+    # a deck copied without its DISCON.IN: the message said the file was "not ROSCO"
+    deck = tmp_path / "deck"
+    shutil.copytree(src, deck)
+    (deck / "NREL-2p8-127_DISCON.IN").unlink()
+    with pytest.raises(TurbineError, match="file not found: .*NREL-2p8-127_DISCON.IN"):
+        _load(deck / "NREL-2p8-127.fst")
+    # an exported description keeps what reading the deck warned about
+    out = tmp_path / "iea.yaml"
+    fst = cases / "IEA-15-240-RWT" / "IEA-15-240-RWT-Monopile" / "IEA-15-240-RWT-Monopile.fst"
+    r = CliRunner().invoke(app, ["turbine", "export", str(fst), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    head = out.read_text().split("\nname:")[0]
+    assert "NOTE (from reading the deck)" in head and "SubDyn" in head
+
+
+def test_a_slow_tower_is_not_called_a_spurious_mode(cases, tmp_path):
+    # BAR_10's tower is at 0.153 Hz: 300 s after the start-up hold 47 periods, under the
+    # 50 that flag a spurious slow mode; with the turbine known, its own modes say it is
+    # the tower
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+    from towerwind.io import read_record
+    from towerwind.sysid import identify_tower
+    from towerwind.sysid.tower import IdentificationWarning
+
+    fst = cases / "BAR_10" / "BAR_10.fst"
+    out = tmp_path / "bar_id.nc"
+    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "16",
+                                 "--duration", "360", "--seed", "7", "--prbs-pitch", "0.5",
+                                 "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    ds = read_record(out)
+    t, _ = _load(fst)
+
+    def slow_mode_warnings(**kw):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            identify_tower(ds, **kw)
+        return [w for w in caught if issubclass(w.category, IdentificationWarning)
+                and "probably not a tower mode" in str(w.message)]
+
+    assert slow_mode_warnings()            # without the turbine: warned, as before
+    assert not slow_mode_warnings(turbine=t)

@@ -88,10 +88,19 @@ def register(app: typer.Typer) -> None:
         from towerwind.turbine import write_turbine_yaml
 
         _check_yaml_out(out)
-        from towerwind.turbine.checks import controller_mismatch
+        import warnings
 
-        t = _load(turbine, controller)
+        from towerwind.turbine.checks import controller_mismatch
+        from towerwind.turbine.openfast import TurbineWarning
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            t = _load(turbine, controller)
+        for w in caught:  # shown as usual, and kept in the file for whoever loads it later
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         header = f"towerwind turbine description exported from {turbine}"
+        header += "".join(f"\nNOTE (from reading the deck): {w.message}" for w in caught
+                          if issubclass(w.category, TurbineWarning))
         if controller is not None:
             header += f"\ncontroller section taken from {controller}: check it against the deck"
             header += "".join(f"\nWARNING: {m}" for m in controller_mismatch(t))

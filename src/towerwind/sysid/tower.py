@@ -336,7 +336,7 @@ def identify_tower(data: str | Path | xr.Dataset, *, input: str | Sequence[str] 
         model = identify_pbsid(u, y, dt, weighting=weighting or "none", **kw)
     else:
         raise InputDataError(f"method must be 'n4sid' or 'pbsid', got {method!r}")
-    _require_periods(model, usable)
+    _require_periods(model, usable, turbine)
     return model
 
 
@@ -362,7 +362,23 @@ def _require_duration(usable: dict, need_s: float, why: str) -> None:
         "--t-max higher) if the start-up transient allows")
 
 
-def _require_periods(model: StateSpaceModel, usable: dict) -> None:
+def _built_tower_fa_hz(turbine: Any) -> float | None:
+    """First fore-aft frequency (Hz) of the turbine's own structural model, or None."""
+    if turbine is None:
+        return None
+    try:
+        from towerwind.sim import build_structure, modal_analysis
+        from towerwind.turbine import Turbine, load_turbine
+
+        t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
+        modes = modal_analysis(build_structure(t))
+    except Exception:  # a description the simulator cannot build: no comparison
+        return None
+    fa = [m["frequency_hz"] for m in modes if str(m["dof"]).startswith("fa")]
+    return float(min(fa)) if fa else None
+
+
+def _require_periods(model: StateSpaceModel, usable: dict, turbine: Any = None) -> None:
     """Refuse a model whose slowest lightly damped mode the data cover too few periods of.
 
     Only below :data:`RELIABLE_IDENTIFICATION_SECONDS`: there such a mode is the sign of
@@ -375,6 +391,11 @@ def _require_periods(model: StateSpaceModel, usable: dict) -> None:
         return
     need = MIN_IDENTIFICATION_PERIODS / f_slow
     if usable["seconds"] >= RELIABLE_IDENTIFICATION_SECONDS:
+        f_fa = _built_tower_fa_hz(turbine) if usable["seconds"] < need else None
+        if f_fa is not None and abs(f_slow - f_fa) <= 0.15 * f_fa:
+            # a slow tower (BAR_10, 0.155 Hz: 47 periods in 300 s) is the tower, not a
+            # spurious mode: the turbine's own modes say so
+            return
         if usable["seconds"] < need:
             warnings.warn(
                 f"{usable['source']}: the identified model's slowest lightly damped mode "

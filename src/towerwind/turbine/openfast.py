@@ -467,6 +467,12 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
             "takes the blade's mass and stiffness from it, also when the deck runs BeamDyn "
             "(CompElast = 2)")
     _warn_substructure(p, fst, ed)
+    off = [d for d in ("TwFADOF1", "TwFADOF2") if d in ed and not bool(ed[d])]
+    if off:
+        warnings.warn(f"{p}: the deck's tower fore-aft DOFs are off ({', '.join(off)} = False): "
+                      "its OpenFAST records carry no tower motion to identify or estimate from; "
+                      "towerwind's turbine keeps the flexible tower", TurbineWarning,
+                      stacklevel=2)
     wake = finite_float(ad.get("Wake_Mod", ad.get("WakeMod")))
     if wake == 3:
         warnings.warn(f"{p}: the deck's AeroDyn runs OLAF (free vortex wake, Wake_Mod = 3); "
@@ -672,7 +678,7 @@ def _controller_hint(p: Path) -> str:
     )
 
 
-def _dll_note(srv: dict[str, Any], v: dict[str, Any]) -> str:
+def _dll_note(srv: dict[str, Any], v: dict[str, Any], p: Path) -> str:
     dll = srv.get("DLL_FileName")
     infile = srv.get("DLL_InFile")
     note = ""
@@ -680,7 +686,13 @@ def _dll_note(srv: dict[str, Any], v: dict[str, Any]) -> str:
         note += f" DLL_FileName={Path(str(dll)).name!r}"
     if infile and Path(str(infile)).name.lower() != "unused":
         note += f", DLL_InFile={Path(str(infile)).name!r}"
-        if v.get("_discon_error"):
+        if _rosco_file(v, p) is None:
+            # openfast-io skips a missing DLL_InFile silently: say so, rather than let it
+            # look like a file that is not ROSCO's
+            servo = str(v.get("Fst", {}).get("ServoFile", "")).strip("\"'")
+            where = p.parent / Path(servo).parent / str(infile).strip("\"'")
+            note += f" (file not found: {where}; a ROSCO DISCON.IN there gives the controller)"
+        elif v.get("_discon_error"):
             note += " (not a ROSCO DISCON.IN; not used)"
         elif v.get("DISCON_in"):
             note += " (a ROSCO DISCON.IN that towerwind could not use)"
@@ -753,7 +765,7 @@ def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain,
             return ctrl
     if vs != 1:
         raise TurbineError(
-            f"{p}: ServoDyn VSContrl={vs} (torque from a DLL:{_dll_note(srv, v)}); its gains "
+            f"{p}: ServoDyn VSContrl={vs} (torque from a DLL:{_dll_note(srv, v, p)}); its gains "
             f"cannot be read from the deck. {_controller_hint(p)}"
         )
     rated_gen_rpm = float(srv["VS_RtGnSp"])
@@ -767,7 +779,7 @@ def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain,
         # the deck (e.g. a DLL wrapping PitchCntrl_ACH plus a perturbation): take the
         # gains from it, and say so
         warnings.warn(
-            f"{p}: ServoDyn PCMode=5 (pitch from a DLL:{_dll_note(srv, v)}); pitch gains "
+            f"{p}: ServoDyn PCMode=5 (pitch from a DLL:{_dll_note(srv, v, p)}); pitch gains "
             f"taken from {ipt.name} next to the deck (the PitchCntrl_ACH input), assuming "
             "the DLL applies it", TurbineWarning, stacklevel=3)
     if pc in (3, 5) and ipt.is_file():
@@ -785,7 +797,7 @@ def _controller_from_deck(v: dict[str, Any], p: Path, dt: Drivetrain,
             "dt": g["dt"],
         }
     else:
-        dll = _dll_note(srv, v) if pc == 5 else ""
+        dll = _dll_note(srv, v, p) if pc == 5 else ""
         raise TurbineError(
             f"{p}: pitch control PCMode={pc}{' (DLL:' + dll + ')' if dll else ''} without a "
             f"readable pitch.ipt next to the deck. {_controller_hint(p)}"
