@@ -112,6 +112,10 @@ def nrel5mw(shared: Path) -> None:
         cut_out_wind_speed=25.0,
     )
     t = read_openfast_deck(deck, name="nrel-5mw", controller=ctrl)
+    # the deck's BlCrvAC are aerodynamic-centre offsets (up to 0.12 m, BlCrvAng = 0), not a
+    # prebend: the built-in keeps the straight blade it always had (projected radii differ
+    # by under 5 mm)
+    t = t.replace(rotor=t.rotor.replace(precurve=None))
     t = t.replace(
         description=(
             "NREL 5 MW land-based reference turbine (Jonkman et al. 2009) from the OpenFAST "
