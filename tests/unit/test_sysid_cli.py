@@ -150,3 +150,25 @@ def test_identify_lists_structural_modes_and_flags_noise_poles():
     assert is_structural({"frequency_hz": 1.30, "damping_ratio": 0.14}, 0.02)
     assert not is_structural({"frequency_hz": 0.12, "damping_ratio": 0.75}, 0.02)
     assert not is_structural({"frequency_hz": 24.9, "damping_ratio": 0.05}, 0.02)
+
+
+def test_a_poor_validation_vaf_is_warned(tmp_path):
+    # a validation record whose tower channel the model cannot explain: the VAF was printed
+    # without a word, although the docs tell the user to check it
+    train, _ = _record(tmp_path / "train.nc", 1)
+    u, y, _ = two_mode_tower_data(8000, dt=0.05, seed=2)
+    t = np.arange(u.size) * 0.05
+    rng = np.random.default_rng(5)
+    bad = record_from_arrays(t, {"RtAeroFxh": u, "TTDspFA": rng.permutation(y)},
+                             source="shuffled")
+    val = write_record(bad, tmp_path / "val.nc")
+    result = CliRunner().invoke(app, [
+        "identify", str(train), "--t-min", "0", "--decimate", "1", "--validate", str(val),
+        "--method", "pbsid", "--out", str(tmp_path / "m.json")])
+    assert result.exit_code == 0, result.output
+    assert "warning: validation VAF" in result.stderr and "val.nc" in result.stderr
+    good, _ = _record(tmp_path / "good.nc", 3)
+    result = CliRunner().invoke(app, [
+        "identify", str(train), "--t-min", "0", "--decimate", "1", "--validate", str(good),
+        "--method", "pbsid", "--out", str(tmp_path / "m2.json")])
+    assert result.exit_code == 0 and "validation VAF" not in result.stderr

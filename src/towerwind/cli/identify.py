@@ -157,6 +157,14 @@ def register(app: typer.Typer) -> None:
         if val:
             model.meta["validation"] = [{"source": str(p), "vaf_percent": v}
                                         for p, _, _, _, v in val]
+            for p, _, _, _, v in val:
+                if not v >= MIN_VALIDATION_VAF_PERCENT:
+                    typer.secho(
+                        f"warning: validation VAF {v:.1f} % on {p}: the model explains under "
+                        f"{MIN_VALIDATION_VAF_PERCENT:g} % of the tower motion there (OpenFAST "
+                        "validation records give 89-99 %); identify on a record nearer that "
+                        "one's operating point, or on a longer one", fg=typer.colors.YELLOW,
+                        err=True)
         model.to_json(out)
         if plots is not None:
             import matplotlib
@@ -217,6 +225,10 @@ def register(app: typer.Typer) -> None:
                            f"{STRUCTURAL_DAMPING_MAX:g} or at the Nyquist frequency; --json "
                            "lists them in modes_structural)")
 
+
+#: Below this VAF (%) on a --validate record the model is warned about (the OpenFAST
+#: validation records give 89-99 %, docs/sysid.md).
+MIN_VALIDATION_VAF_PERCENT = 50.0
 
 #: Below this VAF (%) on its own training record a model explains nothing of the tower.
 MIN_USABLE_VAF_PERCENT = 10.0
