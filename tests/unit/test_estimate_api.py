@@ -304,3 +304,22 @@ def test_the_rotor_ekf_step_holds_a_nan_pitch_or_torque():
     fresh = RotorEKF("nrel-5mw").fit(dt=0.01)
     with pytest.raises(Exception, match="NaN before any finite value"):
         fresh.step(12.1, float("nan"), 43093.0)
+
+
+def test_reset_takes_the_units_of_step_too():
+    # step takes rpm and degrees, reset took rad/s and rad only: a controller loop that
+    # restarted with its own rpm/deg values started the filter 9.5x too fast
+    from towerwind.estimate import FusedEstimator, RotorEKF
+
+    fe = FusedEstimator(_model(), "nrel-5mw").fit()
+    fe.reset(rotor_speed=1.2, wind=11.0, pitch=math.radians(3.0))
+    a = fe.step(0.1, 11.46, 3.0, 40_000.0)
+    fe.reset(rotor_speed_rpm=1.2 * 30 / math.pi, wind=11.0, pitch_deg=3.0)
+    assert fe.step(0.1, 11.46, 3.0, 40_000.0) == a
+    with pytest.raises(ConfigurationError, match="not both"):
+        fe.reset(rotor_speed=1.2, rotor_speed_rpm=11.46)
+    ekf = RotorEKF("nrel-5mw").fit(dt=0.05)
+    ekf.reset(rotor_speed=1.2, wind=11.0)
+    b = ekf.step(11.46, 3.0, 40_000.0)
+    ekf.reset(rotor_speed_rpm=1.2 * 30 / math.pi, wind=11.0)
+    assert ekf.step(11.46, 3.0, 40_000.0) == b

@@ -48,6 +48,7 @@ from towerwind.estimate.correction import (
 )
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import (
+    _si_start,
     aero_block,
     fill_from_last,
     generator_torque_lss,
@@ -454,14 +455,19 @@ class FusedEstimator:
                                   generator_torque)
 
     def reset(self, rotor_speed: float | None = None, wind: float | None = None,
-              pitch: float = 0.0) -> None:
+              pitch: float = 0.0, *, rotor_speed_rpm: float | None = None,
+              pitch_deg: float | None = None) -> None:
         """Restart at rotor speed (rad/s), wind (m/s) and pitch (rad), tower in equilibrium.
+
+        ``rotor_speed_rpm`` and ``pitch_deg`` give the same in the units of :meth:`step`
+        (one or the other form, not both).
 
         Without ``wind`` the filter starts at the turbine's rated wind and, in
         :meth:`step`, restarts at the first sample from the wind of its steady torque
         balance (:meth:`steady_wind`) when there is one; :meth:`run` does the same with
         the record's first sample.
         """
+        rotor_speed, pitch = _si_start(rotor_speed, pitch, rotor_speed_rpm, pitch_deg, 0.0)
         self._start_pending = wind is None
         self._last_inputs = None
         self.inputs_held = False

@@ -143,6 +143,21 @@ def steady_torque_wind(ab: np.ndarray, tsr_max: float, rotor_speed: float, pitch
     return float(U[i - 1] + w * (U[i] - U[i - 1]))
 
 
+def _si_start(rotor_speed: float | None, pitch: float | None, rotor_speed_rpm: float | None,
+              pitch_deg: float | None, pitch_default: float | None
+              ) -> tuple[float | None, float | None]:
+    """A restart's rotor speed (rad/s) and pitch (rad) from either unit form."""
+    if rotor_speed_rpm is not None:
+        if rotor_speed is not None:
+            raise ConfigurationError("give rotor_speed (rad/s) or rotor_speed_rpm, not both")
+        rotor_speed = float(rotor_speed_rpm) * math.pi / 30
+    if pitch_deg is not None:
+        if pitch is not None and pitch != pitch_default:
+            raise ConfigurationError("give pitch (rad) or pitch_deg, not both")
+        pitch = math.radians(float(pitch_deg))
+    return rotor_speed, pitch
+
+
 def generator_torque_lss(ds: xr.Dataset) -> np.ndarray:
     """Generator torque channel ``GenTq`` (HSS) in N m (the kernels apply the gearbox)."""
     from towerwind.io import channel_si
@@ -222,12 +237,15 @@ class RotorEKF:
         return steady_torque_wind(self._ab, float(self.surface_.tsr[-1]), rotor_speed, pitch,
                                   generator_torque)
 
-    def reset(self, rotor_speed: float | None = None, wind: float | None = None) -> None:
-        """Restart at a rotor speed (rad/s, default rated) and mean wind (m/s).
+    def reset(self, rotor_speed: float | None = None, wind: float | None = None, *,
+              rotor_speed_rpm: float | None = None) -> None:
+        """Restart at a rotor speed (rad/s, default rated; or ``rotor_speed_rpm``, the unit
+        of :meth:`step`) and mean wind (m/s).
 
         Without ``wind`` (and no ``initial_wind``) :meth:`step` restarts at its first
         sample from that sample's steady torque balance (:meth:`steady_wind`).
         """
+        rotor_speed, _ = _si_start(rotor_speed, None, rotor_speed_rpm, None, None)
         self._start_pending = wind is None and self.initial_wind is None
         t = self.turbine_
         om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
