@@ -147,12 +147,29 @@ def test_olaf_and_beamdyn_decks_say_what_towerwind_models_instead(cases):
     assert any("BeamDyn" in m and "BAR_10_ElastoDyn_blade.dat" in m for m in msgs)
 
 
-def test_a_deck_openfast_io_cannot_parse_names_the_file_and_the_version(cases):
-    # this deck's .fst has lines (NRotors, CompSoil, MirrorRotor) openfast-io 5.0 does not
-    # know; the message said only "invalid literal for int()"
+def test_a_deck_openfast_io_cannot_parse_names_the_file_and_the_version(cases, tmp_path):
+    # a .fst with a line openfast-io does not expect, as 5MW_Land_Simulink's (NRotors,
+    # CompSoil, MirrorRotor for openfast-io 5.0): the message said only "invalid literal
+    # for int()"; and a broken ElastoDyn file is named as that file
+    import shutil
+
+    deck = tmp_path / "deck"
+    shutil.copytree(cases / "NREL_2p8_127", deck)
+    fst = deck / "NREL-2p8-127.fst"
+    lines = fst.read_text().splitlines(keepends=True)
+    k = next(i for i, line in enumerate(lines) if "CompMooring" in line)
+    fst.write_text("".join(lines[:k] + ["          F   MirrorRotor  - new switch\n"]
+                           + lines[k:]))
     with pytest.raises(TurbineError, match=r"openfast-io \S+ could not read the main input "
                                            r"file \(\.fst\).*another OpenFAST version"):
-        load_turbine(cases / "5MW_Land_Simulink" / "5MW_Land_Simulink.fst")
+        load_turbine(fst)
+    fst.write_text("".join(lines))
+    ed = deck / "NREL-2p8-127_ElastoDyn.dat"
+    ed_lines = ed.read_text().splitlines(keepends=True)
+    k = next(i for i, line in enumerate(ed_lines) if "TipRad" in line)
+    ed.write_text("".join(ed_lines[:k] + ["   nonsense   TipRad\n"] + ed_lines[k + 1:]))
+    with pytest.raises(TurbineError, match="not what OpenFAST expects .*nonsense"):
+        load_turbine(fst)
 
 
 def test_simulate_sizes_the_field_of_a_large_rotor_on_a_low_hub(cases, tmp_path):
@@ -194,8 +211,25 @@ def test_rosco_decks_pitch_regulates_where_kp_crosses_zero(cases, tmp_path):
     t, _ = _load(fst)
     rated = t.controller.rated_rotor_speed_rpm
     assert float(np.std(pitch)) > 0.4
+    # a pitch that moves with the wind, not one that alternates every step (the DISCON
+    # form of the integral, KI(beta) times the integrated error, did on these schedules)
+    assert float(np.median(np.abs(np.diff(pitch)))) < 0.02  # deg per 0.01-s step
     assert float(np.mean(rpm)) == pytest.approx(rated, rel=0.03)
     assert float(np.max(rpm)) < 1.15 * rated
+
+
+@pytest.mark.parametrize("deck,wind", [("BAR_10/BAR_10.fst", 20.0),
+                                       ("NREL_2p8_127/NREL-2p8-127.fst", 16.0)])
+def test_rosco_pitch_loop_started_steady_stays_steady(cases, deck, wind):
+    # steady wind, started at the steady state: the pitch must stay where it is. With the
+    # integral in DISCON form it alternated between two values every 10-ms step (BAR_10:
+    # 20.71 / 19.56 deg, the rate limit apart)
+    from towerwind.sim import simulate, steady_wind_field
+
+    t, _ = _load(cases / deck)
+    ds = simulate(t, steady_wind_field(t, wind, shear_exponent=0.0), duration=20.0)
+    pitch = ds["BldPitch1"].values[ds["time"].values >= 10.0]
+    assert float(np.max(np.abs(np.diff(pitch)))) < 1e-3  # deg per step
 
 
 def test_deck_notes_missing_discon_and_frozen_tower(cases, tmp_path):

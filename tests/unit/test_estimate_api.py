@@ -323,3 +323,35 @@ def test_reset_takes_the_units_of_step_too():
     b = ekf.step(11.46, 3.0, 40_000.0)
     ekf.reset(rotor_speed_rpm=1.2 * 30 / math.pi, wind=11.0)
     assert ekf.step(11.46, 3.0, 40_000.0) == b
+
+
+@pytest.mark.parametrize("initial_wind", [None, 12.0])
+def test_rotor_ekf_step_and_run_restart_alike_after_stops(initial_wind):
+    # run restarts at each first operating sample; step did not when initial_wind was set,
+    # and it counted 0.005 rpm as turning where run counted it as stopped
+    from towerwind.estimate import RotorEKF
+    from towerwind.io import channel_si, record_from_arrays
+
+    rng = np.random.default_rng(4)
+    n = 1200
+    t = np.arange(n) * 0.05
+    rpm = 12.1 + 0.2 * np.sin(0.3 * t) + 0.02 * rng.standard_normal(n)
+    rpm[400:450] = 0.0
+    rpm[800:805] = 0.005  # below the 0.0095-rpm threshold of both
+    pitch = 4.0 + 0.5 * np.sin(0.1 * t)
+    torque = 43.09 + 0.5 * rng.standard_normal(n)  # kN m, HSS
+    ds = record_from_arrays(t, {"RotSpeed": rpm, "BldPitch1": pitch, "GenTq": torque},
+                            units={"RotSpeed": "rpm", "BldPitch1": "deg", "GenTq": "kN-m"},
+                            source="synthetic")
+    ekf = RotorEKF("nrel-5mw", initial_wind=initial_wind).fit(ds)
+    est = ekf.run(ds)["RtVAvgxh_rotor_est"].values
+    qg = channel_si(ds, "GenTq")
+    online = RotorEKF("nrel-5mw", initial_wind=initial_wind).fit(ds)
+    for k in range(n):
+        if rpm[k] * math.pi / 30 > 1e-3:
+            assert online.step(rpm[k], pitch[k], qg[k]) == pytest.approx(est[k], rel=1e-9,
+                                                                         abs=1e-9), k
+        else:
+            assert np.isnan(est[k])
+            with pytest.raises(NotOperatingError):
+                online.step(rpm[k], pitch[k], qg[k])

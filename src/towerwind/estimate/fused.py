@@ -48,6 +48,7 @@ from towerwind.estimate.correction import (
 )
 from towerwind.estimate.inverse_aero import AeroSurface
 from towerwind.estimate.rotor import (
+    OPERATING_MIN_RAD_S,
     _si_start,
     aero_block,
     fill_from_last,
@@ -455,9 +456,10 @@ class FusedEstimator:
                                   generator_torque)
 
     def reset(self, rotor_speed: float | None = None, wind: float | None = None,
-              pitch: float = 0.0, *, rotor_speed_rpm: float | None = None,
+              pitch: float | None = None, *, rotor_speed_rpm: float | None = None,
               pitch_deg: float | None = None) -> None:
-        """Restart at rotor speed (rad/s), wind (m/s) and pitch (rad), tower in equilibrium.
+        """Restart at rotor speed (rad/s), wind (m/s) and pitch (rad, default 0), tower in
+        equilibrium.
 
         ``rotor_speed_rpm`` and ``pitch_deg`` give the same in the units of :meth:`step`
         (one or the other form, not both).
@@ -467,7 +469,8 @@ class FusedEstimator:
         balance (:meth:`steady_wind`) when there is one; :meth:`run` does the same with
         the record's first sample.
         """
-        rotor_speed, pitch = _si_start(rotor_speed, pitch, rotor_speed_rpm, pitch_deg, 0.0)
+        rotor_speed, pitch = _si_start(rotor_speed, pitch, rotor_speed_rpm, pitch_deg)
+        pitch = 0.0 if pitch is None else float(pitch)
         self._start_pending = wind is None
         self._last_inputs = None
         self.inputs_held = False
@@ -521,13 +524,13 @@ class FusedEstimator:
             Rotor speed above 3x rated, a measurement of the wrong size, or a NaN pitch
             or torque before any finite one.
         """
-        if not rotor_speed_rpm > 0:
+        if not rotor_speed_rpm * _RPM > OPERATING_MIN_RAD_S:
             # the next operating sample restarts the filter (see run); what a parked
             # turbine reports for pitch and torque is neither held nor checked
             self._start_pending = True
             self.inputs_held = False
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the fused estimator "
-                                    "needs an operating rotor (> 0 rpm)")
+                                    "needs an operating rotor (> 0.01 rpm)")
         if rotor_speed_rpm > self._om_max_rpm:
             raise InputDataError(
                 f"rotor_speed_rpm={rotor_speed_rpm!r} is above 3x the rated "
@@ -678,7 +681,7 @@ class FusedEstimator:
         om = np.ascontiguousarray(om)
         pit = np.ascontiguousarray(pit)
         qg = np.ascontiguousarray(qg)
-        notop = ~(om > 1e-3)
+        notop = ~(om > OPERATING_MIN_RAD_S)
         # after a stop (parked, idling) the filter restarts from the steady torque balance
         # of the first operating sample, as at the record's start: its state from before
         # the stop says nothing about the wind after it

@@ -143,16 +143,20 @@ def steady_torque_wind(ab: np.ndarray, tsr_max: float, rotor_speed: float, pitch
     return float(U[i - 1] + w * (U[i] - U[i - 1]))
 
 
+#: Rotor speed (rad/s, 0.0095 rpm) at and below which the rotor counts as stopped, in
+#: ``run`` and ``step`` alike
+OPERATING_MIN_RAD_S = 1e-3
+
+
 def _si_start(rotor_speed: float | None, pitch: float | None, rotor_speed_rpm: float | None,
-              pitch_deg: float | None, pitch_default: float | None
-              ) -> tuple[float | None, float | None]:
+              pitch_deg: float | None) -> tuple[float | None, float | None]:
     """A restart's rotor speed (rad/s) and pitch (rad) from either unit form."""
     if rotor_speed_rpm is not None:
         if rotor_speed is not None:
             raise ConfigurationError("give rotor_speed (rad/s) or rotor_speed_rpm, not both")
         rotor_speed = float(rotor_speed_rpm) * math.pi / 30
     if pitch_deg is not None:
-        if pitch is not None and pitch != pitch_default:
+        if pitch is not None:
             raise ConfigurationError("give pitch (rad) or pitch_deg, not both")
         pitch = math.radians(float(pitch_deg))
     return rotor_speed, pitch
@@ -245,8 +249,8 @@ class RotorEKF:
         Without ``wind`` (and no ``initial_wind``) :meth:`step` restarts at its first
         sample from that sample's steady torque balance (:meth:`steady_wind`).
         """
-        rotor_speed, _ = _si_start(rotor_speed, None, rotor_speed_rpm, None, None)
-        self._start_pending = wind is None and self.initial_wind is None
+        rotor_speed, _ = _si_start(rotor_speed, None, rotor_speed_rpm, None)
+        self._start_pending = wind is None
         t = self.turbine_
         om = t.controller.rated_rotor_speed_rpm * math.pi / 30 if rotor_speed is None \
             else rotor_speed
@@ -261,11 +265,11 @@ class RotorEKF:
 
     def step(self, rotor_speed_rpm: float, pitch_deg: float, generator_torque: float) -> float:
         """One sample: rotor speed (rpm), pitch (deg), generator torque (N m, HSS) -> wind (m/s)."""
-        if not rotor_speed_rpm > 0:
+        if not rotor_speed_rpm * math.pi / 30 > OPERATING_MIN_RAD_S:
             # the next operating sample restarts the filter, as run does after a stop
-            self._start_pending = self.initial_wind is None
+            self._start_pending = True
             raise NotOperatingError(f"rotor_speed_rpm={rotor_speed_rpm!r}: the rotor EKF needs "
-                                    "an operating rotor (> 0 rpm)")
+                                    "an operating rotor (> 0.01 rpm)")
         # a NaN pitch or torque is held at the channel's last finite value, as run does:
         # one NaN would leave the filter's state NaN for good
         last = getattr(self, "_last_inputs", (None, None))
@@ -277,7 +281,9 @@ class RotorEKF:
         self._last_inputs = (p, q)
         om = rotor_speed_rpm * math.pi / 30
         if self._start_pending:
-            self.reset(rotor_speed=om, wind=self.steady_wind(om, math.radians(p), float(q)))
+            start = self.initial_wind if self.initial_wind is not None else self.steady_wind(
+                om, math.radians(p), float(q))
+            self.reset(rotor_speed=om, wind=start)
             self._start_pending = False
         return kn.rotor_ekf_step(self._const, self._work, om, math.radians(p), float(q))
 
@@ -296,7 +302,7 @@ class RotorEKF:
         if not hasattr(self, "_const"):
             self.fit(ds)
         om = channel_si(ds, "RotSpeed") if rotor_speed is None else np.asarray(rotor_speed, float)
-        if not np.any(om > 1e-3):
+        if not np.any(om > OPERATING_MIN_RAD_S):
             raise NotOperatingError(f"{ds.attrs.get('source', 'record')}: RotSpeed <= 0 "
                                     "throughout: the turbine is not operating")
         pit = channel_si(ds, "BldPitch1")
@@ -309,7 +315,7 @@ class RotorEKF:
         om = np.ascontiguousarray(om)
         pit = np.ascontiguousarray(pit)
         qg = np.ascontiguousarray(qg)
-        notop = ~(om > 1e-3)
+        notop = ~(om > OPERATING_MIN_RAD_S)
         # the filter (re)starts at the first operating sample and after every stop, from
         # that sample's steady torque balance: the state from before a stop says nothing
         # about the wind after it (the stopped samples themselves are not estimated)

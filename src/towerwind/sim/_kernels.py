@@ -167,6 +167,7 @@ class PackedController(NamedTuple):
     gs_pitch: np.ndarray   # (m,) rad
     gs_factor: np.ndarray  # (m,)
     gs_factor_ki: np.ndarray  # (m,) integral gain's own factor (ROSCO: KI scheduled apart)
+    rosco_integral: int       # 1: integrate KI(beta) e (ROSCO), 0: KI(beta) times int e (DISCON)
     min_pitch: float
     max_pitch: float
     max_rate: float
@@ -559,13 +560,23 @@ def controller_step(pc, cs, t, w_gen_hss, w_rotor, pitch_meas):
     err = w_lss - pc.w_ref_lss
     if pc.style == STYLE_BASELINE:
         gk = gain_schedule(pc, cs[CS_CMD])
-        gki = gain_schedule_ki(pc, cs[CS_CMD])
-        cs[CS_INTEG] += err * elapsed
-        lo = pc.min_pitch / (gki * pc.ki) if pc.ki > 0.0 else 0.0
-        hi = pc.max_pitch / (gki * pc.ki) if pc.ki > 0.0 else 0.0
-        if pc.ki > 0.0:
-            cs[CS_INTEG] = min(max(cs[CS_INTEG], lo), hi)
-        cmd = gk * pc.kp * err + gki * pc.ki * cs[CS_INTEG]
+        if pc.rosco_integral:
+            # ROSCO's PI: the integral state is the pitch share itself, I += KI(beta) e dt,
+            # held within the pitch limits. The DISCON form below, KI(beta) times the
+            # integrated error, makes beta = f(beta) K a fixed-point loop that alternates
+            # every step wherever d ln f / d ln beta < -1 (ROSCO's KI schedules of BAR_10,
+            # the 2.8-127 and the IEA-15 above 15-17 deg).
+            gki = gain_schedule_ki(pc, cs[CS_CMD])
+            cs[CS_INTEG] = min(max(cs[CS_INTEG] + gki * pc.ki * err * elapsed, pc.min_pitch),
+                               pc.max_pitch)
+            cmd = gk * pc.kp * err + cs[CS_INTEG]
+        else:
+            cs[CS_INTEG] += err * elapsed
+            lo = pc.min_pitch / (gk * pc.ki) if pc.ki > 0.0 else 0.0
+            hi = pc.max_pitch / (gk * pc.ki) if pc.ki > 0.0 else 0.0
+            if pc.ki > 0.0:
+                cs[CS_INTEG] = min(max(cs[CS_INTEG], lo), hi)
+            cmd = gk * (pc.kp * err + pc.ki * cs[CS_INTEG])
         if pc.kd > 0.0:
             cmd += gk * _derivative(pc, cs, err, elapsed)
         cmd = min(max(cmd, pc.min_pitch), pc.max_pitch)

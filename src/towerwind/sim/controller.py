@@ -82,6 +82,7 @@ class ControllerSettings:
     gain_schedule_pitch: np.ndarray
     gain_schedule_factor: np.ndarray
     gain_schedule_factor_ki: np.ndarray
+    rosco_integral: bool
     min_pitch: float
     max_pitch: float
     max_pitch_rate: float
@@ -137,7 +138,9 @@ def controller_settings(turbine: Turbine, *, style: str = "auto", dt: float | No
     c = turbine.controller
     d = turbine.drivetrain
     if style == "auto":
-        style = "ach" if c.pitch_kd > 0.0 else "baseline"
+        # a ROSCO controller (its own KI schedule) keeps ROSCO's PI form, with or without KD
+        style = ("ach" if c.pitch_kd > 0.0 and c.gain_schedule_factor_ki is None
+                 else "baseline")
     if style not in ("baseline", "ach"):
         raise ConfigurationError(f"controller style must be 'auto', 'baseline' or 'ach', "
                                  f"got {style!r}")
@@ -205,6 +208,8 @@ def controller_settings(turbine: Turbine, *, style: str = "auto", dt: float | No
         gain_schedule_factor_ki=np.asarray(
             c.gain_schedule_factor if c.gain_schedule_factor_ki is None
             else c.gain_schedule_factor_ki, float),
+        # an integral gain scheduled on its own is ROSCO's: integrate KI(beta) e
+        rosco_integral=c.gain_schedule_factor_ki is not None,
         min_pitch=np.radians(c.min_pitch_deg),
         max_pitch=np.radians(c.max_pitch_deg),
         max_pitch_rate=np.radians(c.max_pitch_rate_deg_s),
@@ -266,6 +271,7 @@ def pack_controller(settings: ControllerSettings, dt_sim: float, *, enabled: boo
         gs_pitch=np.ascontiguousarray(s.gain_schedule_pitch, dtype=np.float64),
         gs_factor=np.ascontiguousarray(s.gain_schedule_factor, dtype=np.float64),
         gs_factor_ki=np.ascontiguousarray(s.gain_schedule_factor_ki, dtype=np.float64),
+        rosco_integral=int(s.rosco_integral),
         min_pitch=s.min_pitch,
         max_pitch=s.max_pitch,
         max_rate=s.max_pitch_rate,

@@ -974,10 +974,11 @@ def _controller_state(s: ControllerSettings, pc: K.PackedController, x: np.ndarr
     err = w_lss - s.w_reference_lss
     if s.style == "baseline":
         gk = float(K.gain_schedule(pc, pitch0))
-        gki = float(K.gain_schedule_ki(pc, pitch0))
-        if s.ki > 0:
-            integ = (pitch0 - gk * s.kp * err) / (gki * s.ki)
-            lo, hi = s.min_pitch / (gki * s.ki), s.max_pitch / (gki * s.ki)
+        if s.rosco_integral:
+            cs[K.CS_INTEG] = min(max(pitch0 - gk * s.kp * err, s.min_pitch), s.max_pitch)
+        elif s.ki > 0:
+            integ = (pitch0 / gk - s.kp * err) / s.ki
+            lo, hi = s.min_pitch / (gk * s.ki), s.max_pitch / (gk * s.ki)
             cs[K.CS_INTEG] = min(max(integ, lo), hi)
         cs[K.CS_PD] = err  # derivative filter at rest
     else:

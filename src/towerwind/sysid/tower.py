@@ -371,7 +371,7 @@ def _built_tower_fa_hz(turbine: Any) -> float | None:
         from towerwind.turbine import Turbine, load_turbine
 
         t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
-        modes = modal_analysis(build_structure(t))
+        modes = modal_analysis(build_structure(t, blade_flap=t.blade_structure is not None))
     except Exception:  # a description the simulator cannot build: no comparison
         return None
     fa = [m["frequency_hz"] for m in modes if str(m["dof"]).startswith("fa")]
@@ -393,7 +393,7 @@ def _require_periods(model: StateSpaceModel, usable: dict, turbine: Any = None) 
     if usable["seconds"] >= RELIABLE_IDENTIFICATION_SECONDS:
         f_fa = _built_tower_fa_hz(turbine) if usable["seconds"] < need else None
         if f_fa is not None and abs(f_slow - f_fa) <= 0.15 * f_fa:
-            # a slow tower (BAR_10, 0.155 Hz: 47 periods in 300 s) is the tower, not a
+            # a slow tower (BAR_10, 0.153 Hz: 47 periods in 300 s) is the tower, not a
             # spurious mode: the turbine's own modes say so
             return
         if usable["seconds"] < need:

@@ -269,6 +269,7 @@ class Rotor(_Frozen):
         (AeroDyn's ``BlCrvAng``, which orients AeroDyn's elements); default the slope of
         ``precurve``; ignored (set to None) without a precurve. Decks whose ``BlCrvAC``
         only places the aerodynamic centre (the NREL 5MW, the WindPACT) give zero here.
+        ``replace(precurve=...)`` keeps these angles: give both when editing a prebend.
     overhang : float (m)
         Distance of the rotor apex upwind of the tower axis (positive upwind).
     hub_height : float (m)
@@ -380,7 +381,7 @@ class Rotor(_Frozen):
             ang = _arr(ang, "precurve_angle_deg", src)
             if ang.size != n:
                 if not np.any(ang):
-                    ang = None  # as for precurve: replace() with other stations
+                    ang = np.zeros(n)  # as for precurve: replace() with other stations
                 else:
                     raise TurbineError(f"{_where(src, 'precurve_angle_deg')} has {ang.size} "
                                        f"values, radius has {n} (give it with new stations)")
@@ -422,8 +423,10 @@ class Rotor(_Frozen):
         """Distance from the shaft axis (m) of the stations (or of radii ``r`` along the
         pitch axis, precurve interpolated): r cos(precone) - precurve sin(precone)."""
         pc = np.radians(self.precone_deg)
-        rr = self.radius if r is None else np.asarray(r, float)
-        x = self.precurve if r is None else _interp_linear_ends(rr, self.radius, self.precurve)
+        if r is None:
+            return self.radius * np.cos(pc) - self.precurve * np.sin(pc)
+        rr = np.asarray(r, float)
+        x = _interp_linear_ends(np.atleast_1d(rr), self.radius, self.precurve).reshape(rr.shape)
         return rr * np.cos(pc) - x * np.sin(pc)
 
     def to_dict(self) -> dict[str, Any]:

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from towerwind._json import finite_float
-from towerwind.exceptions import TurbineError
+from towerwind.exceptions import TowerwindError, TurbineError
 from towerwind.turbine.model import (
     Airfoil,
     BladeStructure,
@@ -79,7 +79,9 @@ _USED_READERS = {
 def _tracked(fn: Any, name: str, log: list[str]) -> Any:
     def call(*args: Any, **kwargs: Any) -> Any:
         log.append(name)
-        return fn(*args, **kwargs)
+        out = fn(*args, **kwargs)
+        log.pop()  # read: a later failure is not this reader's
+        return out
     return call
 
 
@@ -444,6 +446,20 @@ def read_openfast_deck(path: str | Path, *, name: str | None = None,
     if p.suffix.lower() != ".fst":
         raise TurbineError(f"{p}: expected an OpenFAST .fst file")
     v = _read_fst(p)
+    try:
+        return _turbine_from_deck(v, p, name, controller)
+    except TowerwindError:
+        raise  # already says what is wrong
+    except (ValueError, TypeError, KeyError, IndexError) as exc:
+        # openfast-io keeps a value it cannot parse as text (or leaves an entry out):
+        # name it rather than fail inside the conversion
+        what = f"entry {exc} missing" if isinstance(exc, KeyError) else str(exc)
+        raise TurbineError(f"{p}: a value of the deck is not what OpenFAST expects ({what}); "
+                           "check the ElastoDyn, AeroDyn and ServoDyn files it names") from exc
+
+
+def _turbine_from_deck(v: dict[str, Any], p: Path, name: str | None,
+                       controller: Controller | None) -> Turbine:
     ed, edt, edb = v["ElastoDyn"], v["ElastoDynTower"], v["ElastoDynBlade"]
     ad, adb = v["AeroDyn"], v["AeroDynBlade"]
     srv = v["ServoDyn"]
@@ -747,7 +763,8 @@ def _controller_from_rosco(v: dict[str, Any], p: Path, dt: Drivetrain,
     warnings.warn(
         f"{p}: controller read from the ROSCO DISCON.IN {path.name} (rated "
         f"{ctrl.rated_power / 1e6:g} MW at {ctrl.rated_rotor_speed_rpm:.4g} rpm, exact); "
-        f"towerwind's baseline-style controller approximates the rest: {'; '.join(notes)}. "
+        "towerwind's baseline-style controller approximates the rest"
+        + (f": {'; '.join(notes)}. " if notes else ". ") +
         "Estimation uses only the rated values; a simulation's closed loop is near ROSCO's, "
         "not equal to it", TurbineWarning, stacklevel=4)
     return ctrl
