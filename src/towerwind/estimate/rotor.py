@@ -246,8 +246,9 @@ class RotorEKF:
         """Restart at a rotor speed (rad/s, default rated; or ``rotor_speed_rpm``, the unit
         of :meth:`step`) and mean wind (m/s).
 
-        Without ``wind`` (and no ``initial_wind``) :meth:`step` restarts at its first
-        sample from that sample's steady torque balance (:meth:`steady_wind`).
+        Without ``wind`` :meth:`step` restarts at its next sample: at ``initial_wind``
+        when one is set, else from that sample's steady torque balance
+        (:meth:`steady_wind`), as :meth:`run` does at each first operating sample.
         """
         rotor_speed, _ = _si_start(rotor_speed, None, rotor_speed_rpm, None)
         self._start_pending = wind is None
