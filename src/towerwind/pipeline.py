@@ -260,7 +260,8 @@ def simulator_modes(turbine: Any, *, rotor_speed_rpm: float | None = None) -> li
 
     t = _turbine(turbine)
     rpm = t.controller.rated_rotor_speed_rpm if rotor_speed_rpm is None else rotor_speed_rpm
-    modes = modal_analysis(build_structure(t), rotor_speed=float(rpm) * math.pi / 30.0)
+    modes = modal_analysis(build_structure(t, blade_flap=t.blade_structure is not None),
+                           rotor_speed=float(rpm) * math.pi / 30.0)
     return [{"frequency_hz": float(m["frequency_hz"]), "damping_ratio": float(m["damping_ratio"]),
              "dof": str(m["dof"])} for m in modes]
 

@@ -47,6 +47,19 @@ def _cp_rms(turbine, table: Path) -> float:
     return float(np.sqrt(np.mean((ours - theirs)[keep] ** 2)))
 
 
+def _simulate(fst: Path, out: Path, wind: float, *options: str):
+    """`towerwind simulate --turbine fst` as a user runs it; the record it wrote."""
+    from typer.testing import CliRunner
+
+    from towerwind.cli import app
+    from towerwind.io import read_record
+
+    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", str(wind),
+                                 *options, "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    return read_record(out)
+
+
 def test_monopile_deck_reads_past_its_hydrodyn_and_warns_of_the_substructure(cases):
     # openfast-io 5.0 cannot parse this deck's HydroDyn file; towerwind never uses it
     fst = cases / "IEA-15-240-RWT" / "IEA-15-240-RWT-Monopile" / "IEA-15-240-RWT-Monopile.fst"
@@ -93,19 +106,12 @@ def test_rotor_ekf_starts_on_the_operating_branch_far_above_rated(cases, tmp_pat
     # BAR_10 (206-m rotor, rated near 8 m/s) at 25 m/s: started at the rated wind, the
     # ROSCO-style EKF settled at 2.5-3 m/s (RMSE 21.7 m/s in the quick demo); it now
     # starts from the first sample's steady torque balance, as the fused filter does
-    from typer.testing import CliRunner
-
-    from towerwind.cli import app
     from towerwind.estimate.rotor import RotorEKF
-    from towerwind.io import channel_si, read_record
+    from towerwind.io import channel_si
 
     fst = cases / "BAR_10" / "BAR_10.fst"
-    out = tmp_path / "bar25.nc"
-    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "25",
-                                 "--ti", "0.1", "--duration", "90", "--seed", "4",
-                                 "--out", str(out)])
-    assert r.exit_code == 0, r.output
-    ds = read_record(out)
+    ds = _simulate(fst, tmp_path / "bar25.nc", 25, "--ti", "0.1", "--duration", "90",
+                   "--seed", "4")
     t, _ = _load(fst)
     ekf = RotorEKF(t)
     est = ekf.run(ds)["RtVAvgxh_rotor_est"].values
@@ -175,18 +181,11 @@ def test_a_deck_openfast_io_cannot_parse_names_the_file_and_the_version(cases, t
 def test_simulate_sizes_the_field_of_a_large_rotor_on_a_low_hub(cases, tmp_path):
     # IEA-15: 1.25 D = 310 m of grid around a 150-m hub reached below ground, and
     # `simulate --wind-speed` refused the deck, advising a grid option it does not have
-    from typer.testing import CliRunner
 
-    from towerwind.cli import app
-    from towerwind.io import read_record
 
     fst = cases / "IEA-15-240-RWT" / "IEA-15-240-RWT-Monopile" / "IEA-15-240-RWT-Monopile.fst"
-    out = tmp_path / "iea.nc"
-    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "12",
-                                 "--ti", "0.1", "--duration", "30", "--seed", "5",
-                                 "--out", str(out)])
-    assert r.exit_code == 0, r.output
-    ds = read_record(out)
+    ds = _simulate(fst, tmp_path / "iea.nc", 12, "--ti", "0.1", "--duration", "30",
+                   "--seed", "5")
     assert 4.0 < float(ds["RotSpeed"].values[-1]) < 9.0  # rpm, around the rated 7.56
 
 
@@ -195,17 +194,10 @@ def test_rosco_decks_pitch_regulates_where_kp_crosses_zero(cases, tmp_path):
     # third of its first value. One factor from KP for both gains had left the integral
     # action 10-40x too weak there: at 20 m/s the pitch stood still (20.86 +- 0.05 deg) and
     # the rotor ran from 6.8 to 8.1 rpm, 10.1 rpm with another seed (rated 7.88)
-    from typer.testing import CliRunner
 
-    from towerwind.cli import app
-    from towerwind.io import read_record
 
     fst = cases / "BAR_10" / "BAR_10.fst"
-    out = tmp_path / "bar20.nc"
-    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "20",
-                                 "--duration", "150", "--seed", "32", "--out", str(out)])
-    assert r.exit_code == 0, r.output
-    ds = read_record(out)
+    ds = _simulate(fst, tmp_path / "bar20.nc", 20, "--duration", "150", "--seed", "32")
     keep = ds["time"].values >= 30
     rpm, pitch = ds["RotSpeed"].values[keep], ds["BldPitch1"].values[keep]
     t, _ = _load(fst)
@@ -262,20 +254,12 @@ def test_a_slow_tower_is_not_called_a_spurious_mode(cases, tmp_path):
     # BAR_10's tower is at 0.153 Hz: 300 s after the start-up hold 47 periods, under the
     # 50 that flag a spurious slow mode; with the turbine known, its own modes say it is
     # the tower
-    from typer.testing import CliRunner
-
-    from towerwind.cli import app
-    from towerwind.io import read_record
     from towerwind.sysid import identify_tower
     from towerwind.sysid.tower import IdentificationWarning
 
     fst = cases / "BAR_10" / "BAR_10.fst"
-    out = tmp_path / "bar_id.nc"
-    r = CliRunner().invoke(app, ["simulate", "--turbine", str(fst), "--wind-speed", "16",
-                                 "--duration", "360", "--seed", "7", "--prbs-pitch", "0.5",
-                                 "--out", str(out)])
-    assert r.exit_code == 0, r.output
-    ds = read_record(out)
+    ds = _simulate(fst, tmp_path / "bar_id.nc", 16, "--duration", "360", "--seed", "7",
+                   "--prbs-pitch", "0.5")
     t, _ = _load(fst)
 
     def slow_mode_warnings(**kw):

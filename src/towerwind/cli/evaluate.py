@@ -14,18 +14,6 @@ _COVER_RTOL = 0.01
 _HUB_RTOL = 0.02
 
 
-def _attr_float(ds, *names):
-    for nm in names:
-        v = ds.attrs.get(nm)
-        try:
-            f = float(v)
-        except (TypeError, ValueError):
-            continue
-        if f == f:  # not NaN
-            return f
-    return None
-
-
 def check_estimate_turbine(ds, turbine, record) -> None:
     """Refuse ``turbine`` when it is not the turbine the estimates were made for.
 
@@ -118,6 +106,7 @@ def register(app: typer.Typer) -> None:
         """Compare every *_est variable with its truth; write PNGs, summary.json, report.html."""
         from towerwind.cli._common import prepare_output
         from towerwind.evaluate import as_wind_field, evaluate_record, read_estimates
+        from towerwind.evaluate.evaluation import estimate_file_rotor
 
         prepare_output(out, directory=True)  # fail before reading and scoring the record
         ds = read_estimates(record)
@@ -131,26 +120,16 @@ def register(app: typer.Typer) -> None:
             rotor_radius = rotor.tip_radius if rotor_radius is None else rotor_radius
             hub_height = rotor.hub_height if hub_height is None else hub_height
             n_blades = rotor.n_blades if n_blades is None else n_blades
-        elif rotor_radius is None or hub_height is None or n_blades is None:
-            # the estimate file names its turbine by fingerprint: radius, hub, blades
-            from towerwind.turbine.identity import parse_fingerprint
-
-            fp = parse_fingerprint(ds.attrs.get("turbine_fingerprint")) or {}
-            if rotor_radius is None:
-                rotor_radius = _attr_float(ds, "rotor_radius", "tip_radius") or fp.get(
-                    "tip_radius")
-            if hub_height is None:
-                hub_height = _attr_float(ds, "hub_height") or fp.get("hub_height")
-            if n_blades is None and fp.get("n_blades"):
-                n_blades = int(fp["n_blades"])
         wind_field = None
         if field is not None:
             wind_field = as_wind_field(field)
+            # without --turbine: the rotor the estimate file gives (attrs, fingerprint),
+            # as evaluate_record takes it
+            geo = estimate_file_rotor(ds)
             check_field_covers_rotor(
                 wind_field, field,
-                rotor_radius if rotor_radius is not None
-                else _attr_float(ds, "rotor_radius", "tip_radius"),
-                hub_height if hub_height is not None else _attr_float(ds, "hub_height"),
+                rotor_radius if rotor_radius is not None else geo["rotor_radius"],
+                hub_height if hub_height is not None else geo["hub_height"],
                 check_hub=not explicit_hub)
         summary = evaluate_record(
             ds, out, field=wind_field, rotor_radius=rotor_radius, hub_height=hub_height,

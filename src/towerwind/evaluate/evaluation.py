@@ -277,11 +277,18 @@ def _first_finite(*values):
     return None
 
 
-def _fingerprint(ds: xr.Dataset) -> dict[str, float]:
-    """The estimate file's turbine fingerprint (``towerwind estimate`` writes it), or {}."""
+def estimate_file_rotor(ds: xr.Dataset) -> dict[str, float | None]:
+    """Rotor radius (m), hub height (m) and blade count an estimate file gives: its attrs
+    (``rotor_radius`` or ``tip_radius``, ``hub_height``, ``n_blades``), then the
+    ``turbine_fingerprint`` that ``towerwind estimate`` writes; None where neither does."""
     from towerwind.turbine.identity import parse_fingerprint
 
-    return parse_fingerprint(ds.attrs.get("turbine_fingerprint")) or {}
+    fp = parse_fingerprint(ds.attrs.get("turbine_fingerprint")) or {}
+    a = ds.attrs
+    return {"rotor_radius": _first_finite(a.get("rotor_radius"), a.get("tip_radius"),
+                                          fp.get("tip_radius")),
+            "hub_height": _first_finite(a.get("hub_height"), fp.get("hub_height")),
+            "n_blades": _first_finite(a.get("n_blades"), fp.get("n_blades"))}
 
 
 def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, hub_height=None,
@@ -351,13 +358,12 @@ def evaluate_record(ds: xr.Dataset, out_dir, *, field=None, rotor_radius=None, h
 
     ctx = _Context()
     wind_field = as_wind_field(field) if field is not None else None
-    fp = _fingerprint(ds)
-    ctx.hub_height = _first_finite(hub_height, ds.attrs.get("hub_height"), fp.get("hub_height"),
+    geo = estimate_file_rotor(ds)
+    ctx.hub_height = _first_finite(hub_height, geo["hub_height"],
                                    wind_field.attrs.get("hub_height") if wind_field else None)
-    ctx.rotor_radius = _first_finite(rotor_radius, ds.attrs.get("rotor_radius"),
-                                     ds.attrs.get("tip_radius"), fp.get("tip_radius"))
+    ctx.rotor_radius = _first_finite(rotor_radius, geo["rotor_radius"])
     if n_blades is None:
-        n_blades = _first_finite(ds.attrs.get("n_blades"), fp.get("n_blades"))
+        n_blades = geo["n_blades"]
     if rotor_speed_rpm is None and "RotSpeed" in ds.data_vars:
         rotor_speed_rpm = float(np.nanmean(np.asarray(ds["RotSpeed"].values, float)[sel]))
     rotor_speed_rpm = _first_finite(rotor_speed_rpm, ds.attrs.get("rotor_speed_rpm"))

@@ -367,11 +367,9 @@ def _built_tower_fa_hz(turbine: Any) -> float | None:
     if turbine is None:
         return None
     try:
-        from towerwind.sim import build_structure, modal_analysis
-        from towerwind.turbine import Turbine, load_turbine
+        from towerwind.pipeline import simulator_modes
 
-        t = turbine if isinstance(turbine, Turbine) else load_turbine(turbine)
-        modes = modal_analysis(build_structure(t, blade_flap=t.blade_structure is not None))
+        modes = simulator_modes(turbine)
     except Exception:  # a description the simulator cannot build: no comparison
         return None
     fa = [m["frequency_hz"] for m in modes if str(m["dof"]).startswith("fa")]

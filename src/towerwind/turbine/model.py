@@ -379,18 +379,16 @@ class Rotor(_Frozen):
         ang = self.precurve_angle_deg if np.any(pcv) else None
         if ang is not None:
             ang = _arr(ang, "precurve_angle_deg", src)
+            if ang.size != n and not np.any(ang):
+                ang = np.zeros(n)  # as for precurve: replace() with other stations
             if ang.size != n:
-                if not np.any(ang):
-                    ang = np.zeros(n)  # as for precurve: replace() with other stations
-                else:
-                    raise TurbineError(f"{_where(src, 'precurve_angle_deg')} has {ang.size} "
-                                       f"values, radius has {n} (give it with new stations)")
-            elif np.any(np.abs(ang) >= 60.0):
+                raise TurbineError(f"{_where(src, 'precurve_angle_deg')} has {ang.size} "
+                                   f"values, radius has {n} (give it with new stations)")
+            if np.any(np.abs(ang) >= 60.0):
                 i = int(np.flatnonzero(np.abs(ang) >= 60.0)[0])
                 raise TurbineError(f"{_where(src, 'precurve_angle_deg')}[{i}]={ang[i]:g} deg: "
                                    "an out-of-plane angle under 60 deg expected (degrees?)")
-            if ang is not None:
-                ang.setflags(write=False)
+            ang.setflags(write=False)
         _set(self, "precurve_angle_deg", ang)
         for nm in ("precone_deg", "shaft_tilt_deg", "overhang"):
             v = float(getattr(self, nm))

@@ -265,11 +265,7 @@ def _ua_constants(t: dict[str, Any]) -> dict[str, float] | None:
 
 
 def _blend_tables(lo: dict[str, Any], hi: dict[str, Any], w: float) -> dict[str, Any]:
-    """(1 - w) lo + w hi on the union of both tables' angles of attack."""
-    if w <= 0.0:
-        return lo
-    if w >= 1.0:
-        return hi
+    """(1 - w) lo + w hi (0 < w < 1) on the union of both tables' angles of attack."""
     alpha = np.union1d(np.asarray(lo["Alpha"], float), np.asarray(hi["Alpha"], float))
     out = dict(lo if w < 0.5 else hi)
     out["Alpha"] = alpha
@@ -347,12 +343,9 @@ def _select_tables(ad: dict[str, Any], reynolds: list[float | None]
 
 def _element_reynolds(ad: dict[str, Any], radius: np.ndarray, chord: np.ndarray,
                       afid: np.ndarray, tip: float, fst: dict[str, Any]) -> list[float | None]:
-    nu = None
-    for value in (ad.get("KinVisc"), fst.get("KinVisc")):
-        nu = finite_float(value)
-        if nu is not None and nu > 0:
-            break
-    nu = nu if nu and nu > 0 else 1.46e-5
+    given = [x for x in (finite_float(ad.get("KinVisc")), finite_float(fst.get("KinVisc")))
+             if x is not None and x > 0]
+    nu = given[0] if given else 1.46e-5  # air at 15 deg C
     re = _RE_TIP_SPEED * radius / tip * chord / nu
     out: list[float | None] = []
     for i in range(len(ad["af_data"])):
@@ -482,25 +475,7 @@ def _turbine_from_deck(v: dict[str, Any], p: Path, name: str | None,
             f"{p}: ElastoDyn's blade file {ed.get('BldFile1', '')!s} is missing; towerwind "
             "takes the blade's mass and stiffness from it, also when the deck runs BeamDyn "
             "(CompElast = 2)")
-    _warn_substructure(p, fst, ed)
-    off = [d for d in ("TwFADOF1", "TwFADOF2") if d in ed and not bool(ed[d])]
-    if off:
-        warnings.warn(f"{p}: the deck's tower fore-aft DOFs are off ({', '.join(off)} = False): "
-                      "its OpenFAST records carry no tower motion to identify or estimate from; "
-                      "towerwind's turbine keeps the flexible tower", TurbineWarning,
-                      stacklevel=2)
-    wake = finite_float(ad.get("Wake_Mod", ad.get("WakeMod")))
-    if wake == 3:
-        warnings.warn(f"{p}: the deck's AeroDyn runs OLAF (free vortex wake, Wake_Mod = 3); "
-                      "towerwind's aerodynamics are the steady BEM of the same blade, so expect "
-                      "them to differ from the deck's records: calibrate on those records",
-                      TurbineWarning, stacklevel=2)
-    if int(fst.get("CompElast", 1) or 1) == 2:
-        warnings.warn(f"{p}: the deck's blades are BeamDyn's (CompElast = 2); the blade mass and "
-                      f"stiffness here come from ElastoDyn's blade file "
-                      f"{str(ed.get('BldFile1', '')).strip(chr(34))}, which OpenFAST then does not "
-                      "use: check that it describes the same blade", TurbineWarning,
-                      stacklevel=2)
+    _warn_unmodelled(p, fst, ed, ad)
     ed_dir = (p.parent / str(fst.get("EDFile", "")).strip("\"'")).parent
     _fix_shifted_table(edb, ed_dir / str(ed.get("BldFile1", "")).strip("\"'"), "BlFract",
                        "NBlInpSt")
@@ -625,22 +600,38 @@ def _turbine_from_deck(v: dict[str, Any], p: Path, name: str | None,
     )
 
 
-def _warn_substructure(p: Path, fst: dict[str, Any], ed: dict[str, Any]) -> None:
-    """Warn that a deck's substructure or platform is not part of the turbine model."""
+def _warn_unmodelled(p: Path, fst: dict[str, Any], ed: dict[str, Any],
+                     ad: dict[str, Any]) -> None:
+    """Warn of what the deck runs that the turbine model leaves out or takes elsewhere."""
+    notes = []
     parts = [name for key, name in (("CompSub", "SubDyn"), ("CompHydro", "HydroDyn"),
                                     ("CompMooring", "mooring"))
              if int(fst.get(key, 0) or 0) != 0]
     dofs = [d for d in _PLATFORM_DOFS if bool(ed.get(d, False))]
     if dofs:
         parts.append("platform DOFs " + ", ".join(dofs))
-    if not parts:
-        return
-    warnings.warn(
-        f"{p}: the deck has {' and '.join(parts)}; towerwind's tower is ElastoDyn's, "
-        f"clamped at TowerBsHt = {float(ed.get('TowerBsHt', 0.0)):g} m, so its built "
-        "frequencies leave the substructure out (identify the tower from the deck's records "
-        "with 'towerwind identify', which include it)",
-        TurbineWarning, stacklevel=3)
+    if parts:
+        notes.append(
+            f"the deck has {' and '.join(parts)}; towerwind's tower is ElastoDyn's, clamped "
+            f"at TowerBsHt = {float(ed.get('TowerBsHt', 0.0)):g} m, so its built frequencies "
+            "leave the substructure out (identify the tower from the deck's records with "
+            "'towerwind identify', which include it)")
+    off = [d for d in ("TwFADOF1", "TwFADOF2") if d in ed and not bool(ed[d])]
+    if off:
+        notes.append(f"the deck's tower fore-aft DOFs are off ({', '.join(off)} = False): its "
+                     "OpenFAST records carry no tower motion to identify or estimate from; "
+                     "towerwind's turbine keeps the flexible tower")
+    if finite_float(ad.get("Wake_Mod", ad.get("WakeMod"))) == 3:
+        notes.append("the deck's AeroDyn runs OLAF (free vortex wake, Wake_Mod = 3); "
+                     "towerwind's aerodynamics are the steady BEM of the same blade, so expect "
+                     "them to differ from the deck's records: calibrate on those records")
+    if int(fst.get("CompElast", 1) or 1) == 2:
+        notes.append("the deck's blades are BeamDyn's (CompElast = 2); the blade mass and "
+                     "stiffness here come from ElastoDyn's blade file "
+                     f"{str(ed.get('BldFile1', '')).strip(chr(34))}, which OpenFAST then does "
+                     "not use: check that it describes the same blade")
+    for note in notes:
+        warnings.warn(f"{p}: {note}", TurbineWarning, stacklevel=4)
 
 
 #: structural quantities that must agree (relative) for a deck to be taken as a built-in
